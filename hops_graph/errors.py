@@ -1,0 +1,41 @@
+"""Errors that name the contract that was broken.
+
+Every fault in a capture, a config or a request is raised as a subclass of
+:class:`HopsError`. Its message names the file, the key and the first bad frame, so
+that the CLI can print it on one line and exit nonzero without a traceback.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class HopsError(Exception):
+    """Base class of every error the project raises on purpose."""
+
+
+class CaptureError(HopsError):
+    """A capture folder breaks the format contract.
+
+    Attributes are kept separately so that tests and tools can inspect them.
+    """
+
+    def __init__(self, file: str | Path, message: str, key: str | None = None,
+                 frame: int | None = None):
+        self.file = str(file)
+        self.key = key
+        self.frame = frame
+        self.detail = message
+        parts = [self.file]
+        if key is not None:
+            parts.append(f"key '{key}'")
+        if frame is not None:
+            parts.append(f"frame {frame}")
+        super().__init__(": ".join(parts) + ": " + message)
+
+
+class ConfigError(HopsError):
+    """A configuration value is unknown, of the wrong type or out of range."""
+
+
+class SolverError(HopsError):
+    """A solver cannot run on this capture with this configuration (says why)."""

@@ -1,0 +1,91 @@
+"""Small rigid-body helpers on 4x4 homogeneous poses, vectorized over leading axes.
+
+Conventions (see ``docs/format.md``): ``T_a_b`` maps points from frame b into frame a,
+``x_a = T_a_b @ x_b``. Rotations go through :mod:`scipy.spatial.transform`.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+
+def make_pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Stack rotations (...,3,3) and translations (...,3) into poses (...,4,4)."""
+    R = np.asarray(R, dtype=np.float64)
+    t = np.asarray(t, dtype=np.float64)
+    shape = np.broadcast_shapes(R.shape[:-2], t.shape[:-1])
+    T = np.zeros(shape + (4, 4))
+    T[..., :3, :3] = R
+    T[..., :3, 3] = t
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def invert_pose(T: np.ndarray) -> np.ndarray:
+    """Inverse of rigid poses (...,4,4), using R^T rather than a general inverse."""
+    T = np.asarray(T, dtype=np.float64)
+    R = T[..., :3, :3]
+    Rt = np.swapaxes(R, -1, -2)
+    t = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
+    return make_pose(Rt, t)
+
+
+def transform_points(T: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Apply poses (...,4,4) to points (...,3) with broadcasting."""
+    T = np.asarray(T)
+    return np.einsum("...ij,...j->...i", T[..., :3, :3], p) + T[..., :3, 3]
+
+
+def rotvec_to_matrix(rv: np.ndarray) -> np.ndarray:
+    """Axis-angle (...,3) to rotation matrices (...,3,3)."""
+    rv = np.asarray(rv, dtype=np.float64)
+    flat = rv.reshape(-1, 3)
+    return Rotation.from_rotvec(flat).as_matrix().reshape(rv.shape[:-1] + (3, 3))
+
+
+def matrix_to_rotvec(R: np.ndarray) -> np.ndarray:
+    """Rotation matrices (...,3,3) to axis-angle (...,3)."""
+    R = np.asarray(R, dtype=np.float64)
+    flat = R.reshape(-1, 3, 3)
+    return Rotation.from_matrix(flat).as_rotvec().reshape(R.shape[:-2] + (3,))
+
+
+def rot_z(yaw: np.ndarray | float) -> np.ndarray:
+    """Rotation(s) about +z by ``yaw`` radians, shape (...,3,3)."""
+    yaw = np.asarray(yaw, dtype=np.float64)
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = np.zeros(yaw.shape + (3, 3))
+    R[..., 0, 0] = c
+    R[..., 0, 1] = -s
+    R[..., 1, 0] = s
+    R[..., 1, 1] = c
+    R[..., 2, 2] = 1.0
+    return R
+
+
+def yaw_of(R: np.ndarray) -> np.ndarray:
+    """Heading (rotation about z) of rotations (...,3,3): the angle of the rotated x axis in XY."""
+    R = np.asarray(R)
+    return np.arctan2(R[..., 1, 0], R[..., 0, 0])
+
+
+def rotation_angle(R: np.ndarray) -> np.ndarray:
+    """Angle in radians of rotations (...,3,3), robust near 0 and pi."""
+    R = np.asarray(R)
+    tr = np.trace(R, axis1=-2, axis2=-1)
+    return np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0))
+
+
+def pose_to_tum(t: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """Rows ``timestamp tx ty tz qx qy qz qw`` (K,8) for poses (K,4,4); NaN poses are dropped."""
+    T = np.asarray(T, dtype=np.float64)
+    ok = np.isfinite(T).all(axis=(1, 2))
+    q = Rotation.from_matrix(T[ok, :3, :3]).as_quat()  # x, y, z, w
+    return np.column_stack([np.asarray(t)[ok], T[ok, :3, 3], q])
+
+
+def tum_to_pose(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of :func:`pose_to_tum`: (K,8) rows to times (K,) and poses (K,4,4)."""
+    rows = np.asarray(rows, dtype=np.float64)
+    R = Rotation.from_quat(rows[:, 4:8]).as_matrix()
+    return rows[:, 0].copy(), make_pose(R, rows[:, 1:4])
