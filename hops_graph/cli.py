@@ -1,0 +1,126 @@
+"""The ``hops-graph`` command line: parses arguments and calls the library, nothing more.
+
+Heavy modules (numpy, GTSAM, Open3D, the simulator) are imported inside each command so that
+``hops-graph --help`` answers at once. Every error the project raises on purpose
+(:class:`~hops_graph.errors.HopsError`) is printed as one line on stderr with exit code 2.
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+log = logging.getLogger("hops_graph")
+
+EXIT_USAGE = 2
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from .capture import read_capture
+    from .summary import format_summary, summarize_capture
+
+    cap = read_capture(args.capture)
+    print(format_summary(summarize_capture(cap)))
+    return 0
+
+
+def _sim_config(args: argparse.Namespace):
+    from . import config as cfgmod
+    from .sim import SimConfig
+
+    return cfgmod.resolve(SimConfig(), args.config, args.set)
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .sim import simulate_to_folder
+    from .summary import format_summary, summarize_capture
+
+    cfg = _sim_config(args)
+    res = simulate_to_folder(args.out, args.scenario, args.seed, cfg, motion_bvh=args.motion,
+                             overwrite=args.force)
+    if not args.quiet:
+        print(format_summary(summarize_capture(res.capture)))
+        print(f"wrote {args.out} (truth {res.truth_s:.1f} s, sensors {res.sensors_s:.1f} s)")
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from .capture import read_capture
+    from .sim import DEFAULT_SCENARIO, simulate_to_folder
+    from .summary import format_summary, summarize_capture
+
+    scenario = args.scenario or DEFAULT_SCENARIO
+    print(f"hops-graph demo: simulating '{scenario}' (seed {args.seed}) into {args.out}/")
+    res = simulate_to_folder(args.out, scenario, args.seed, overwrite=True)
+    cap = read_capture(args.out)  # read back: the folder passes the format's validation
+    print(format_summary(summarize_capture(cap)))
+    print(f"simulated in {res.truth_s + res.sensors_s:.1f} s; the capture passes validation.")
+    print(f"next: hops-graph validate {args.out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    p = argparse.ArgumentParser(
+        prog="hops-graph",
+        description="Human-object interaction capture from a head camera and body IMUs, "
+                    "as one GTSAM factor graph (with the HOPS bending solver as the reference).")
+    p.add_argument("--version", action="version", version=f"hops-graph {__version__}")
+    p.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv: debug)")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+
+    s = sub.add_parser("validate", help="check a capture folder against the format and summarize it",
+                       description="Validate a capture folder (format version 1) and print a summary. "
+                                   "Exits 2 with one line naming the file, key and frame on the first fault.")
+    s.add_argument("capture", help="capture folder")
+    s.set_defaults(func=_cmd_validate)
+
+    s = sub.add_parser("simulate", help="simulate a capture (with gt/) of a scenario",
+                       description="Simulate a person interacting with objects in a furnished room and "
+                                   "the sensors that saw it; writes a complete capture folder with gt/.")
+    s.add_argument("--scenario", default="drag-chair",
+                   help="drag-chair, push-table, open-door, two-objects, long-walk (default drag-chair)")
+    s.add_argument("--seed", type=int, default=0, help="random seed (same seed, same capture)")
+    s.add_argument("--out", required=True, help="capture folder to write")
+    s.add_argument("--motion", default=None, metavar="FILE.bvh", help="drive the body with a real BVH clip")
+    s.add_argument("--config", default=None, metavar="FILE", help="TOML file of simulator settings")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one setting, e.g. sensors.camera.outlier_fraction=0.3 (repeatable)")
+    s.add_argument("--force", action="store_true", help="replace the output folder if it exists")
+    s.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    s.set_defaults(func=_cmd_simulate)
+
+    s = sub.add_parser("demo", help="simulate the default scenario into ./hops-demo and summarize it")
+    s.add_argument("--out", default="hops-demo", help="folder to write (default ./hops-demo)")
+    s.add_argument("--scenario", default=None, help="scenario (default drag-chair)")
+    s.add_argument("--seed", type=int, default=0)
+    s.set_defaults(func=_cmd_demo)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    level = logging.WARNING - 10 * min(args.verbose, 2)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return EXIT_USAGE
+    from .errors import HopsError
+
+    try:
+        return int(args.func(args) or 0)
+    except HopsError as e:
+        print(f"hops-graph {args.command}: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as e:  # unreadable input, unwritable output, full disk
+        print(f"hops-graph {args.command}: error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("hops-graph: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,205 @@
+"""Typed configuration: frozen dataclasses, overridden by a TOML file, then by ``key=value`` pairs.
+
+The order is always defaults, then ``--config FILE``, then ``--set key=value`` (dotted keys reach
+nested sections: ``imu.heading_rw_deg_per_sqrt_s=0.1``). Values are checked against the field's
+annotated type; an unknown key or a value of the wrong type raises :class:`ConfigError` naming
+the key and the allowed names. :func:`dump_toml` writes the resolved configuration next to every
+result.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import tomllib
+import types
+import typing
+from pathlib import Path
+from typing import Any, Literal, get_args, get_origin
+
+from .errors import ConfigError
+
+
+def to_dict(cfg: Any) -> dict:
+    """A nested plain dict of a (frozen) dataclass config; tuples become lists."""
+    out = {}
+    for f in dataclasses.fields(cfg):
+        v = getattr(cfg, f.name)
+        if dataclasses.is_dataclass(v):
+            out[f.name] = to_dict(v)
+        elif isinstance(v, tuple):
+            out[f.name] = list(v)
+        elif isinstance(v, Path):
+            out[f.name] = str(v)
+        else:
+            out[f.name] = v
+    return out
+
+
+def _hints(cls) -> dict:
+    try:
+        return typing.get_type_hints(cls)
+    except Exception:  # pragma: no cover - forward references we cannot resolve
+        return {f.name: f.type for f in dataclasses.fields(cls)}
+
+
+def _coerce(value: Any, tp: Any, key: str) -> Any:
+    """Convert ``value`` (from TOML or a CLI string) to the annotated type ``tp``."""
+    origin = get_origin(tp)
+    if origin is Literal:
+        allowed = get_args(tp)
+        if isinstance(value, str) and value not in allowed:
+            # a CLI value such as "1" for Literal[1, 2]
+            for a in allowed:
+                if str(a) == value:
+                    return a
+        if value not in allowed:
+            raise ConfigError(f"config key '{key}': {value!r} is not one of {', '.join(map(repr, allowed))}")
+        return value
+    if origin in (typing.Union, types.UnionType):
+        args = get_args(tp)
+        if value is None or (isinstance(value, str) and value.lower() in ("none", "null")):
+            if type(None) in args:
+                return None
+        errors = []
+        for a in args:
+            if a is type(None):
+                continue
+            try:
+                return _coerce(value, a, key)
+            except ConfigError as e:
+                errors.append(str(e))
+        raise ConfigError(f"config key '{key}': {value!r} fits none of {tp}")
+    if origin in (tuple, list):
+        if isinstance(value, str):
+            s = value.strip()
+            if s.startswith("["):
+                try:
+                    value = json.loads(s)
+                except json.JSONDecodeError as e:
+                    raise ConfigError(f"config key '{key}': cannot parse {value!r} as a list: {e}") from None
+            else:
+                value = [p for p in (x.strip() for x in s.split(",")) if p]
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"config key '{key}': expected a list, got {value!r}")
+        args = get_args(tp)
+        if origin is tuple and len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(v, args[0], key) for v in value)
+        if origin is tuple and args:
+            if len(args) != len(value):
+                raise ConfigError(f"config key '{key}': expected {len(args)} values, got {len(value)}")
+            return tuple(_coerce(v, a, key) for v, a in zip(value, args))
+        inner = args[0] if args else Any
+        return [_coerce(v, inner, key) for v in value]
+    if tp is bool:
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, str) and value.lower() in ("true", "1", "yes", "on"):
+            return True
+        if isinstance(value, str) and value.lower() in ("false", "0", "no", "off"):
+            return False
+        raise ConfigError(f"config key '{key}': expected true or false, got {value!r}")
+    if tp is int:
+        if isinstance(value, bool):
+            raise ConfigError(f"config key '{key}': expected an integer, got {value!r}")
+        try:
+            if isinstance(value, float) and not value.is_integer():
+                raise ValueError
+            return int(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"config key '{key}': expected an integer, got {value!r}") from None
+    if tp is float:
+        if isinstance(value, bool):
+            raise ConfigError(f"config key '{key}': expected a number, got {value!r}")
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"config key '{key}': expected a number, got {value!r}") from None
+    if tp is str:
+        return str(value)
+    if tp is Path:
+        return Path(value)
+    return value
+
+
+def merge(cfg: Any, updates: dict, prefix: str = "") -> Any:
+    """A copy of dataclass ``cfg`` with the nested ``updates`` applied and type-checked."""
+    if not isinstance(updates, dict):
+        raise ConfigError(f"config section '{prefix.rstrip('.')}' must be a table, got {updates!r}")
+    hints = _hints(type(cfg))
+    names = {f.name for f in dataclasses.fields(cfg)}
+    changes = {}
+    for k, v in updates.items():
+        key = prefix + k
+        if k not in names:
+            raise ConfigError(f"unknown config key '{key}' (known here: {', '.join(sorted(names))})")
+        cur = getattr(cfg, k)
+        if dataclasses.is_dataclass(cur):
+            changes[k] = merge(cur, v, key + ".")
+        else:
+            changes[k] = _coerce(v, hints.get(k, Any), key)
+    try:
+        return dataclasses.replace(cfg, **changes)
+    except (ValueError, TypeError) as e:  # __post_init__ range checks
+        raise ConfigError(f"config section '{prefix.rstrip('.') or 'top level'}': {e}") from None
+
+
+def parse_set_options(pairs: list[str]) -> dict:
+    """``["a.b=1", "c=x"]`` to the nested dict ``{"a": {"b": "1"}, "c": "x"}``."""
+    out: dict = {}
+    for p in pairs or []:
+        if "=" not in p:
+            raise ConfigError(f"--set expects key=value, got {p!r}")
+        key, value = p.split("=", 1)
+        key = key.strip()
+        if not key:
+            raise ConfigError(f"--set expects key=value, got {p!r}")
+        d = out
+        parts = key.split(".")
+        for part in parts[:-1]:
+            d = d.setdefault(part, {})
+            if not isinstance(d, dict):
+                raise ConfigError(f"--set {key}: '{part}' is both a value and a section")
+        d[parts[-1]] = value.strip()
+    return out
+
+
+def load_file(path: str | Path) -> dict:
+    """Read a TOML (or JSON) config file into a nested dict, with a clear error on failure."""
+    p = Path(path)
+    if not p.exists():
+        raise ConfigError(f"{p}: config file is missing")
+    try:
+        if p.suffix == ".json":
+            return json.loads(p.read_text())
+        return tomllib.loads(p.read_text())
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
+        raise ConfigError(f"{p}: cannot parse config: {e}") from None
+
+
+def resolve(default: Any, file: str | Path | None = None, sets: list[str] | None = None) -> Any:
+    """Defaults, then the file, then ``key=value`` overrides."""
+    cfg = default
+    if file is not None:
+        cfg = merge(cfg, load_file(file))
+    if sets:
+        cfg = merge(cfg, parse_set_options(sets))
+    return cfg
+
+
+def _toml_value(v: Any) -> Any:
+    if v is None:
+        return "none"
+    return v
+
+
+def dump_toml(cfg: Any, path: str | Path | None = None) -> str:
+    """TOML text of a config (``None`` written as the string "none"); written to ``path`` if given."""
+    import tomli_w
+
+    def clean(d):
+        return {k: (clean(v) if isinstance(v, dict) else _toml_value(v)) for k, v in d.items()}
+
+    text = tomli_w.dumps(clean(to_dict(cfg)))
+    if path is not None:
+        Path(path).write_text(text)
+    return text
