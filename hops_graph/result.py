@@ -1,0 +1,196 @@
+"""The one result object that every solver returns and everything else reads.
+
+:class:`SolveResult` holds the refined body (as a :class:`~hops_graph.capture.BodyStream` in the
+scene frame W), every object's pose at every body frame, the resolved configuration, the run
+time of each stage and solver statistics. :func:`write_result` writes the result folder of
+``docs/format.md`` (atomically); :func:`read_result` reads it back.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .capture import BodyStream
+from .errors import CaptureError
+from .geometry import make_pose, pose_to_tum
+from .kinematics import forward_kinematics
+
+RESULT_FORMAT = "hops-result"
+RESULT_VERSION = 1
+
+
+@dataclass
+class SolveResult:
+    """What a solver estimated for one capture.
+
+    ``body`` is the refined motion in W on the body clock (root rotation relative to W);
+    ``roles`` maps ``root``/``head``/``left_hand``/``right_hand`` to joint names;
+    ``objects`` maps an object name to ``T_world_object`` (N,4,4) at every body frame;
+    ``object_covariance`` optionally maps a name to (N,6,6) marginal covariances (tangent space,
+    rotation first, rad^2 and m^2); ``T_head_camera`` the camera-to-head calibration the solver
+    used (4,4) or None; ``stage_times`` seconds per stage; ``stats`` free-form solver statistics
+    (iterations, error per factor family before/after, ...); ``metrics`` filled by
+    :mod:`hops_graph.metrics` when the capture has ``gt/``.
+    """
+
+    solver: str
+    capture_name: str
+    body: BodyStream
+    roles: dict[str, str]
+    objects: dict[str, np.ndarray]
+    config: Any = None
+    stage_times: dict[str, float] = field(default_factory=dict)
+    stats: dict = field(default_factory=dict)
+    metrics: dict | None = None
+    object_covariance: dict[str, np.ndarray] | None = None
+    T_head_camera: np.ndarray | None = None
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.body.t
+
+    @cached_property
+    def _fk(self) -> tuple[np.ndarray, np.ndarray]:
+        b = self.body
+        return forward_kinematics(b.parents, b.offsets, b.local_rotvec, b.root_translation)
+
+    @property
+    def joint_positions(self) -> np.ndarray:
+        """World joint positions (N,J,3) m."""
+        return self._fk[0]
+
+    def T_world_joint(self, name: str) -> np.ndarray:
+        """World poses (N,4,4) of joint ``name``."""
+        j = self.body.joint_index(name)
+        x, R = self._fk
+        return make_pose(R[:, j], x[:, j])
+
+    def role_positions(self, role: str) -> np.ndarray:
+        return self.joint_positions[:, self.body.joint_index(self.roles[role])]
+
+    @property
+    def T_world_root(self) -> np.ndarray:
+        return self.T_world_joint(self.roles["root"])
+
+    @property
+    def T_world_head(self) -> np.ndarray:
+        return self.T_world_joint(self.roles["head"])
+
+    @property
+    def runtime_s(self) -> float:
+        return float(sum(self.stage_times.values()))
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if np.isfinite(v) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    return x
+
+
+def write_json(path: str | Path, data: dict) -> None:
+    """JSON with numpy values converted and non-finite numbers written as null."""
+    Path(path).write_text(json.dumps(_jsonable(data), indent=2, sort_keys=False))
+
+
+def write_tum(path: str | Path, t: np.ndarray, T: np.ndarray) -> None:
+    """A TUM trajectory file ``timestamp tx ty tz qx qy qz qw`` (evo reads it)."""
+    rows = pose_to_tum(t, T)
+    np.savetxt(path, rows, fmt="%.9f", header="timestamp tx ty tz qx qy qz qw")
+
+
+def write_result(res: SolveResult, out: str | Path, overwrite: bool = True) -> Path:
+    """Write the result folder: trajectory.npz, TUM files, config.toml, stats.json, metrics.json."""
+    dest = Path(out)
+    if dest.exists() and not overwrite:
+        raise CaptureError(dest, "result folder already exists")
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
+    try:
+        b = res.body
+        arrays = {
+            "t": b.t, "T_world_root": res.T_world_root, "T_world_head": res.T_world_head,
+            "joint_names": np.array(b.joint_names, dtype=str), "parents": b.parents,
+            "offsets": b.offsets, "joint_positions": res.joint_positions,
+            "local_rotvec": b.local_rotvec, "root_translation": b.root_translation,
+            "role_names": np.array(list(res.roles.keys()), dtype=str),
+            "role_joints": np.array(list(res.roles.values()), dtype=str),
+        }
+        for name, T in res.objects.items():
+            arrays[f"object.{name}.T_world_object"] = np.asarray(T, np.float64)
+            if res.object_covariance and name in res.object_covariance:
+                arrays[f"object.{name}.covariance"] = np.asarray(res.object_covariance[name])
+        if res.T_head_camera is not None:
+            arrays["T_head_camera"] = np.asarray(res.T_head_camera)
+        np.savez(tmp / "trajectory.npz", **arrays)
+        write_tum(tmp / "head.tum", b.t, res.T_world_head)
+        write_tum(tmp / "root.tum", b.t, res.T_world_root)
+        for name, T in res.objects.items():
+            write_tum(tmp / f"object_{name}.tum", b.t, T)
+        if res.config is not None:
+            from .config import dump_toml
+
+            dump_toml(res.config, tmp / "config.toml")
+        write_json(tmp / "stats.json", {"format": RESULT_FORMAT, "version": RESULT_VERSION,
+                                        "solver": res.solver, "capture": res.capture_name,
+                                        "stage_times_s": res.stage_times, "runtime_s": res.runtime_s,
+                                        "stats": res.stats})
+        if res.metrics is not None:
+            write_json(tmp / "metrics.json", res.metrics)
+        if dest.exists():
+            shutil.rmtree(dest)
+        os.replace(tmp, dest)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return dest
+
+
+def read_result(path: str | Path) -> SolveResult:
+    """Read a result folder written by :func:`write_result` (the config stays a plain dict)."""
+    root = Path(path)
+    f = root / "trajectory.npz"
+    if not f.exists():
+        raise CaptureError(f, "result file is missing (is this a result folder?)")
+    with np.load(f, allow_pickle=False) as z:
+        d = {k: z[k] for k in z.files}
+    for k in ("t", "joint_names", "parents", "offsets", "local_rotvec", "root_translation"):
+        if k not in d:
+            raise CaptureError(f, "required key is missing", key=k)
+    body = BodyStream(d["t"], tuple(str(s) for s in d["joint_names"]), d["parents"].astype(np.int64),
+                      d["offsets"], d["local_rotvec"], d["root_translation"])
+    roles = dict(zip((str(s) for s in d.get("role_names", [])), (str(s) for s in d.get("role_joints", []))))
+    objects, cov = {}, {}
+    for k, v in d.items():
+        if k.startswith("object.") and k.endswith(".T_world_object"):
+            objects[k[len("object."):-len(".T_world_object")]] = v
+        if k.startswith("object.") and k.endswith(".covariance"):
+            cov[k[len("object."):-len(".covariance")]] = v
+    stats = json.loads((root / "stats.json").read_text()) if (root / "stats.json").exists() else {}
+    config = None
+    if (root / "config.toml").exists():
+        import tomllib
+
+        config = tomllib.loads((root / "config.toml").read_text())
+    metrics = json.loads((root / "metrics.json").read_text()) if (root / "metrics.json").exists() else None
+    return SolveResult(solver=stats.get("solver", "unknown"), capture_name=stats.get("capture", root.name),
+                       body=body, roles=roles, objects=objects, config=config,
+                       stage_times=stats.get("stage_times_s", {}), stats=stats.get("stats", {}),
+                       metrics=metrics, object_covariance=cov or None,
+                       T_head_camera=d.get("T_head_camera"))
