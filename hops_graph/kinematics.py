@@ -41,6 +41,9 @@ def forward_kinematics_matrices(parents: np.ndarray, offsets: np.ndarray, R_loca
 
 def _fk_from_matrices(parents, offsets, R_local, tr, single):
     N, J = R_local.shape[:2]
+    if parents.shape != (J,) or parents[0] != -1 or (parents[1:] >= np.arange(1, J)).any() \
+            or (parents[1:] < 0).any():
+        raise ValueError("parents must have one entry per joint, -1 for joint 0 only, and parents[j] < j")
     R_world = np.empty((N, J, 3, 3))
     x_world = np.empty((N, J, 3))
     R_world[:, 0] = R_local[:, 0]
