@@ -2,16 +2,19 @@
 
 A capture is one folder (``docs/format.md`` is the reference). :func:`read_capture` loads and
 validates it; every fault raises :class:`~hops_graph.errors.CaptureError` naming the file, the
-key and the first bad frame. :func:`write_capture` writes into a temporary sibling folder and
-renames it into place, so a failed write never leaves a half-written capture.
+key and the first bad frame. :func:`write_capture` writes into a temporary sibling folder,
+reads it back with :func:`read_capture` and only then renames it into place, so a failed or
+invalid write never leaves a half-written capture.
 """
 from __future__ import annotations
 
 import json
 import logging
 import os
+import re
 import shutil
-import tempfile
+import uuid
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -28,6 +31,9 @@ Motion = Literal["drag", "hinge", "free", "static"]
 HANDS: tuple[str, ...] = ("left", "right", "both")
 MOTIONS: tuple[str, ...] = ("drag", "hinge", "free", "static")
 ROLES: tuple[str, ...] = ("root", "head", "left_hand", "right_hand")
+CALIB_KEYS: tuple[str, ...] = ("T_head_camera", "T_world_imu", "camera_time_offset")
+#: Slack (s) when comparing a contact interval with the body recording, and gt times with body times.
+TIME_TOLERANCE = 1e-6
 
 #: Largest allowed |R^T R - I| entry of a rotation block, and |last row - [0 0 0 1]| entry.
 POSE_TOLERANCE = 1e-5
@@ -184,12 +190,17 @@ class Calibration:
 
 @dataclass
 class GroundTruth:
-    """``gt/``: never read by a solver. ``objects`` maps a name to (t (N,), T_world_object (N,4,4))."""
+    """``gt/``: never read by a solver. ``objects`` maps a name to (t (N,), T_world_object (N,4,4)).
+
+    ``points_dir`` is ``gt/points/`` when present and ``point_frames`` the sorted body-frame
+    indices that have a point cloud there (headers checked on read, data loaded on demand).
+    """
 
     body: BodyStream
     objects: dict[str, tuple[np.ndarray, np.ndarray]]
     calib: Calibration
     points_dir: Path | None = None
+    point_frames: tuple[int, ...] = ()
 
     def frame_points(self, index: int) -> np.ndarray:
         """The ground-truth point cloud of body frame ``index`` (P,3), from ``gt/points/``."""
@@ -198,7 +209,8 @@ class GroundTruth:
         path = self.points_dir / f"frame_{index}.npy"
         if not path.exists():
             raise CaptureError(path, "no point cloud for this frame", frame=index)
-        return np.load(path, allow_pickle=False)
+        pts = _load_points_npy(path, index)
+        return np.asarray(pts, dtype=np.float64)
 
 
 @dataclass
@@ -243,25 +255,41 @@ def _first_bad(mask: np.ndarray) -> int:
 
 
 def _load_npz(path: Path) -> dict[str, np.ndarray]:
+    """Every array of an ``.npz`` archive, loaded without pickle; faults name the key."""
     if not path.exists():
         _fail(path, "required file is missing")
+    if not path.is_file():
+        _fail(path, "must be a file, found a folder")
+    if not zipfile.is_zipfile(path):
+        _fail(path, "is not an .npz archive (write it with numpy.savez)")
+    out: dict[str, np.ndarray] = {}
     try:
         with np.load(path, allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
-    except ValueError as e:  # object arrays need pickle: refuse them
-        _fail(path, f"cannot be read without pickle (object arrays are not allowed): {e}")
+            for k in z.files:
+                try:
+                    out[k] = z[k]
+                except ValueError as e:  # object arrays need pickle: refuse them
+                    _fail(path, f"holds an object array, which cannot be read without pickle "
+                                f"(store numbers as float/int arrays and text as numpy unicode): {e}", key=k)
+    except CaptureError:
+        raise
     except Exception as e:  # zip errors, truncated files
         _fail(path, f"is not a readable .npz file: {e}")
+    return out
 
 
 def _load_json(path: Path) -> dict:
     if not path.exists():
         _fail(path, "required file is missing")
+    if not path.is_file():
+        _fail(path, "must be a file, found a folder")
     try:
         with open(path, encoding="utf-8") as f:
             data = json.load(f)
     except json.JSONDecodeError as e:
         _fail(path, f"is not valid JSON (line {e.lineno}, column {e.colno}): {e.msg}")
+    except UnicodeDecodeError as e:
+        _fail(path, f"is not UTF-8 text: {e}")
     if not isinstance(data, dict):
         _fail(path, "must hold a JSON object at the top level")
     return data
@@ -274,22 +302,40 @@ def _require(data: dict, key: str, file: Path):
 
 
 def _check_array(data: dict, key: str, file: Path, shape: tuple, kind: str = "f",
-                 finite: bool = True) -> np.ndarray:
-    """Check presence, dtype kind ('f' float, 'i' int, 'U' str) and shape (None = any)."""
+                 finite: bool = True, dims: str | None = None, per_frame: bool = True) -> np.ndarray:
+    """Check presence, dtype kind ('f' float, 'i' int, 'U' str) and shape (None = any length).
+
+    ``dims`` names the expected shape in the message (e.g. ``"(N,J,3)"``). Non-finite values are
+    reported with the first bad index along axis 0 as the frame when ``per_frame``, else in the
+    message (for per-joint arrays such as ``offsets``).
+    """
     a = _require(data, key, file)
-    if kind == "f" and a.dtype.kind not in "fi":
+    if kind == "f" and a.dtype.kind not in "fiu":
         _fail(file, f"must be a float array, got dtype {a.dtype}", key=key)
     if kind == "i" and a.dtype.kind not in "iu":
         _fail(file, f"must be an integer array, got dtype {a.dtype}", key=key)
     if kind == "U" and a.dtype.kind not in "US":
         _fail(file, f"must be a string array, got dtype {a.dtype}", key=key)
     if a.ndim != len(shape) or any(s is not None and s != d for s, d in zip(shape, a.shape)):
-        want = "(" + ",".join("N" if s is None else str(s) for s in shape) + ")"
+        want = "(" + ",".join("?" if s is None else str(s) for s in shape)
+        want += ",)" if len(shape) == 1 else ")"
+        if dims and any(s is not None for s in shape):
+            want = f"{dims} = {want}"
+        elif dims:
+            want = dims
         _fail(file, f"has shape {a.shape}, expected {want}", key=key)
+    if kind == "U" and a.dtype.kind == "S":
+        try:
+            a = np.char.decode(a, "utf-8")
+        except UnicodeDecodeError as e:
+            _fail(file, f"holds bytes that are not UTF-8 text: {e}", key=key)
     if kind == "f":
         a = a.astype(np.float64, copy=False)
         if finite and not np.isfinite(a).all():
-            _fail(file, "holds NaN or infinite values", key=key, frame=_first_bad(~np.isfinite(a)))
+            i = _first_bad(~np.isfinite(a))
+            if per_frame:
+                _fail(file, "holds NaN or infinite values", key=key, frame=i)
+            _fail(file, f"holds NaN or infinite values (first at row {i})", key=key)
     return a
 
 
@@ -309,11 +355,11 @@ def _check_poses(T: np.ndarray, file: Path, key: str, allow_nan_rows: bool) -> n
     finite = np.isfinite(T)
     full = finite.all(axis=(1, 2))
     if allow_nan_rows:
-        none = (~finite).all(axis=(1, 2))
+        none = np.isnan(T).all(axis=(1, 2))
         partial = ~full & ~none
         if partial.any():
-            _fail(file, "a failed estimate must be an all-NaN 4x4 block, not a partly NaN one",
-                  key=key, frame=_first_bad(partial))
+            _fail(file, "a failed estimate must be an all-NaN 4x4 block; this block is partly NaN "
+                        "or holds infinite values", key=key, frame=_first_bad(partial))
     elif not full.all():
         _fail(file, "holds NaN or infinite values", key=key, frame=_first_bad(~full))
     P = T[full]
@@ -347,10 +393,10 @@ def _check_confidence(c: np.ndarray, valid: np.ndarray, file: Path) -> None:
 
 
 def _parse_body(data: dict, file: Path) -> BodyStream:
-    t = _check_array(data, "t", file, (None,))
+    t = _check_array(data, "t", file, (None,), dims="(N,)")
     _check_times(t, file)
     n = t.shape[0]
-    names = _check_array(data, "joint_names", file, (None,), kind="U")
+    names = _check_array(data, "joint_names", file, (None,), kind="U", dims="(J,)")
     J = names.shape[0]
     if J == 0:
         _fail(file, "must name at least one joint", key="joint_names")
@@ -358,7 +404,7 @@ def _parse_body(data: dict, file: Path) -> BodyStream:
     if len(set(names_t)) != J:
         dup = next(s for s in names_t if names_t.count(s) > 1)
         _fail(file, f"joint names must be unique ('{dup}' repeats)", key="joint_names")
-    parents = _check_array(data, "parents", file, (J,), kind="i").astype(np.int64)
+    parents = _check_array(data, "parents", file, (J,), kind="i", dims="(J,)").astype(np.int64)
     if parents[0] != -1:
         _fail(file, "joint 0 must be the root (parent -1)", key="parents")
     bad = (parents >= np.arange(J)) | (parents < -1)
@@ -369,9 +415,12 @@ def _parse_body(data: dict, file: Path) -> BodyStream:
     if (parents[1:] == -1).any():
         j = int(np.argmax(parents[1:] == -1)) + 1
         _fail(file, f"only joint 0 may have parent -1, joint {j} ('{names_t[j]}') has it too", key="parents")
-    offsets = _check_array(data, "offsets", file, (J, 3))
-    rv = _check_array(data, "local_rotvec", file, (n, J, 3))
-    tr = _check_array(data, "root_translation", file, (n, 3))
+    offsets = _check_array(data, "offsets", file, (J, 3), dims="(J,3)", per_frame=False)
+    if np.abs(offsets[0]).max() > POSE_TOLERANCE:
+        log.warning("%s: offsets[0] of the root is %s, not zeros; forward kinematics ignores it "
+                    "(put the root's position into root_translation)", file, offsets[0].tolist())
+    rv = _check_array(data, "local_rotvec", file, (n, J, 3), dims="(N,J,3)")
+    tr = _check_array(data, "root_translation", file, (n, 3), dims="(N,3)")
     return BodyStream(t, names_t, parents, offsets, rv, tr)
 
 
@@ -383,12 +432,12 @@ def _body_to_npz(b: BodyStream) -> dict[str, np.ndarray]:
 
 
 def _parse_pose_stream(data: dict, file: Path, key: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    t = _check_array(data, "t", file, (None,))
+    t = _check_array(data, "t", file, (None,), dims="(N,)")
     _check_times(t, file)
     m = t.shape[0]
-    T = _check_array(data, key, file, (m, 4, 4), finite=False)
+    T = _check_array(data, key, file, (m, 4, 4), finite=False, dims="(len(t),4,4)")
     valid = _check_poses(T, file, key, allow_nan_rows=True)
-    c = _check_array(data, "confidence", file, (m,), finite=False)
+    c = _check_array(data, "confidence", file, (m,), finite=False, dims="(len(t),)")
     _check_confidence(c, valid, file)
     return t, T, c
 
@@ -400,7 +449,10 @@ def _parse_matrix(value, file: Path, key: str) -> np.ndarray:
         _fail(file, "must be a 4x4 list of numbers", key=key)
     if T.shape != (4, 4):
         _fail(file, f"must be 4x4, got shape {T.shape}", key=key)
-    _check_poses(T[None], file, key, allow_nan_rows=False)
+    try:
+        _check_poses(T[None], file, key, allow_nan_rows=False)
+    except CaptureError as e:  # a single matrix: no frame to name
+        raise CaptureError(file, e.detail, key=key) from None
     return T
 
 
@@ -408,6 +460,10 @@ def _parse_calib(path: Path) -> Calibration:
     if not path.exists():
         return Calibration()
     d = _load_json(path)
+    unknown = sorted(set(d) - set(CALIB_KEYS))
+    if unknown:
+        log.warning("%s: ignoring unknown keys %s (known: %s)", path, ", ".join(unknown),
+                    ", ".join(CALIB_KEYS))
     c = Calibration()
     if d.get("T_head_camera") is not None:
         c.T_head_camera = _parse_matrix(d["T_head_camera"], path, "T_head_camera")
@@ -467,28 +523,29 @@ def _parse_contacts(path: Path, objects: dict[str, SceneObject], t_body: np.ndar
         for k in ("object", "start", "end", "hands"):
             if k not in it:
                 _fail(path, "required key is missing", key=f"{key}.{k}")
-        if it["object"] not in objects:
+        if not isinstance(it["object"], str) or it["object"] not in objects:
             _fail(path, f"names object '{it['object']}', which has no objects/{it['object']}/ folder",
                   key=f"{key}.object")
         for k in ("start", "end"):
             v = it[k]
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not np.isfinite(v):
                 _fail(path, f"must be a finite time in seconds, got {v!r}", key=f"{key}.{k}")
-        if it["hands"] not in HANDS:
+        if not isinstance(it["hands"], str) or it["hands"] not in HANDS:
             _fail(path, f"must be one of {', '.join(HANDS)}, got {it['hands']!r}", key=f"{key}.hands")
         s, e = float(it["start"]), float(it["end"])
         if not s < e:
             _fail(path, f"start ({s}) must be before end ({e})", key=key)
-        if s < t_body[0] - 1e-9 or e > t_body[-1] + 1e-9:
+        if s < t_body[0] - TIME_TOLERANCE or e > t_body[-1] + TIME_TOLERANCE:
             _fail(path, f"interval [{s}, {e}] s lies outside the recording "
                         f"[{t_body[0]}, {t_body[-1]}] s of body.npz", key=key)
         out.append(ContactInterval(str(it["object"]), s, e, str(it["hands"])))
     for name in objects:
-        mine = sorted((c for c in out if c.object == name), key=lambda c: c.start)
-        for a, b in zip(mine, mine[1:]):
+        mine = sorted((i for i, c in enumerate(out) if c.object == name), key=lambda i: (out[i].start, i))
+        for i, j in zip(mine, mine[1:]):
+            a, b = out[i], out[j]
             if b.start < a.end:
-                _fail(path, f"intervals of object '{name}' overlap ([{a.start}, {a.end}] and "
-                            f"[{b.start}, {b.end}])", key=f"intervals[{out.index(b)}]")
+                _fail(path, f"intervals of object '{name}' overlap (intervals[{i}] [{a.start}, {a.end}] and "
+                            f"intervals[{j}] [{b.start}, {b.end}])", key=f"intervals[{max(i, j)}]")
     return out
 
 
@@ -510,14 +567,38 @@ def _read_model(path: Path) -> ObjectModel:
     return ObjectModel(v, faces)
 
 
+def _write_ply(path: Path, vertices: np.ndarray, faces: np.ndarray | None = None) -> None:
+    """Binary little-endian PLY with float64 vertices (lossless) and int32 triangle faces."""
+    v = np.ascontiguousarray(vertices, dtype="<f8")
+    header = ["ply", "format binary_little_endian 1.0", "comment written by hops-graph",
+              f"element vertex {len(v)}", "property double x", "property double y", "property double z"]
+    if faces is not None:
+        header += [f"element face {len(faces)}", "property list uchar int vertex_indices"]
+    header.append("end_header")
+    data = [("\n".join(header) + "\n").encode("ascii"), v.tobytes()]
+    if faces is not None:
+        f = np.asarray(faces)
+        if f.ndim != 2 or f.shape[1] != 3:
+            raise ValueError(f"faces must be triangles (F,3), got shape {f.shape}")
+        rec = np.empty(len(f), dtype=[("n", "u1"), ("i", "<i4", (3,))])
+        rec["n"] = 3
+        rec["i"] = f
+        data.append(rec.tobytes())
+    path.write_bytes(b"".join(data))
+
+
 def _write_model(path: Path, model: ObjectModel) -> None:
+    """Write a mesh or point cloud in the format its file name says (lossless binary PLY for ``.ply``)."""
+    if path.suffix.lower() == ".ply":
+        _write_ply(path, model.vertices, model.faces)
+        return
     import trimesh
 
     if model.faces is not None:
         geom = trimesh.Trimesh(model.vertices, model.faces, process=False)
     else:
         geom = trimesh.PointCloud(model.vertices)
-    path.write_bytes(trimesh.exchange.ply.export_ply(geom, encoding="binary"))
+    geom.export(path, file_type=path.suffix.lower().lstrip("."))
 
 
 def read_points_file(path: Path) -> np.ndarray:
@@ -535,14 +616,13 @@ def read_points_file(path: Path) -> np.ndarray:
     if len(pts) == 0:
         _fail(path, "holds no points (or is not a point-cloud file Open3D reads)")
     finite = np.isfinite(pts).all(axis=1)
+    if not finite.any():
+        _fail(path, "holds no finite points")
     return pts[finite]
 
 
 def _write_points_file(path: Path, pts: np.ndarray) -> None:
-    import trimesh
-
-    path.write_bytes(trimesh.exchange.ply.export_ply(trimesh.PointCloud(np.asarray(pts, np.float64)),
-                                                     encoding="binary"))
+    _write_ply(path, np.asarray(pts, np.float64))
 
 
 def _parse_object(folder: Path) -> SceneObject:
@@ -557,41 +637,97 @@ def _parse_object(folder: Path) -> SceneObject:
         h = _require(d, "hinge", jpath)
         if not isinstance(h, dict):
             _fail(jpath, "must be an object with point and axis", key="hinge")
+        vec = {}
         for k in ("point", "axis"):
-            v = np.asarray(_require(h, k, jpath), dtype=np.float64) if isinstance(h.get(k), list) else None
-            if v is None or v.shape != (3,) or not np.isfinite(v).all():
-                _fail(jpath, "must be a list of 3 finite numbers", key=f"hinge.{k}")
-        axis = np.asarray(h["axis"], np.float64)
-        norm = np.linalg.norm(axis)
+            if k not in h:
+                _fail(jpath, "required key is missing", key=f"hinge.{k}")
+            v = h[k]
+            ok = (isinstance(v, list) and len(v) == 3
+                  and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v))
+            if not ok or not np.isfinite(np.asarray(v, np.float64)).all():
+                _fail(jpath, f"must be a list of 3 finite numbers, got {v!r}", key=f"hinge.{k}")
+            vec[k] = np.asarray(v, np.float64)
+        norm = np.linalg.norm(vec["axis"])
         if norm < 1e-9:
             _fail(jpath, "hinge axis must not be zero", key="hinge.axis")
-        hinge = Hinge(np.asarray(h["point"], np.float64), axis / norm)
+        hinge = Hinge(vec["point"], vec["axis"] / norm)
+    elif "hinge" in d:
+        log.warning("%s: ignoring 'hinge', which only applies to motion 'hinge' (motion is '%s')",
+                    jpath, motion)
     model_file = d.get("model", "model.ply")
-    if not isinstance(model_file, str):
-        _fail(jpath, "must be a file name", key="model")
+    if not isinstance(model_file, str) or not model_file:
+        _fail(jpath, f"must be a file name, got {model_file!r}", key="model")
+    if Path(model_file).is_absolute() or ".." in Path(model_file).parts:
+        _fail(jpath, f"must be a file inside objects/{name}/, got {model_file!r}", key="model")
     model = _read_model(folder / model_file)
     lpath = folder / "localizations.npz"
     t, T, c = _parse_pose_stream(_load_npz(lpath), lpath, "T_world_object")
     return SceneObject(name, motion, model, ObjectLocalizations(t, T, c), hinge, model_file)
 
 
-def _parse_gt(folder: Path, body: BodyStream) -> GroundTruth:
+_POINTS_NAME = re.compile(r"frame_(\d+)\.npy")
+
+
+def _load_points_npy(path: Path, index: int, mmap: bool = False) -> np.ndarray:
+    """A ``gt/points/frame_<index>.npy`` array, checked to be float (P,3), without pickle."""
+    try:
+        a = np.load(path, allow_pickle=False, mmap_mode="r" if mmap else None)
+    except ValueError as e:
+        _fail(path, f"cannot be read without pickle (object arrays are not allowed) or is not an .npy "
+                    f"array: {e}", frame=index)
+    except Exception as e:
+        _fail(path, f"is not a readable .npy file: {e}", frame=index)
+    if not isinstance(a, np.ndarray) or a.dtype.kind not in "fiu" or a.ndim != 2 or a.shape[1] != 3:
+        what = f"dtype {a.dtype}, shape {a.shape}" if isinstance(a, np.ndarray) else type(a).__name__
+        _fail(path, f"must be a float array of shape (P,3), got {what}", frame=index)
+    return a
+
+
+def _parse_gt_points(pdir: Path, n_frames: int) -> tuple[int, ...]:
+    frames = []
+    for f in sorted(pdir.iterdir()):
+        if f.suffix != ".npy":
+            continue
+        m = _POINTS_NAME.fullmatch(f.name)
+        if m is None:
+            _fail(f, "point-cloud files must be named frame_<body frame index>.npy")
+        idx = int(m.group(1))
+        if idx >= n_frames:
+            _fail(f, f"names body frame {idx}, but body.npz has {n_frames} frames", frame=idx)
+        _load_points_npy(f, idx, mmap=True)
+        frames.append(idx)
+    return tuple(sorted(frames))
+
+
+def _parse_gt(folder: Path, body: BodyStream, object_names) -> GroundTruth:
     bpath = folder / "body.npz"
     gbody = _parse_body(_load_npz(bpath), bpath)
     objects = {}
     odir = folder / "objects"
     if odir.is_dir():
         for f in sorted(odir.glob("*.npz")):
+            if f.stem not in object_names:
+                _fail(f, f"is the truth of object '{f.stem}', which has no objects/{f.stem}/ folder")
             d = _load_npz(f)
-            t = _check_array(d, "t", f, (None,))
+            t = _check_array(d, "t", f, (None,), dims="(N,)")
             _check_times(t, f)
-            T = _check_array(d, "T_world_object", f, (t.shape[0], 4, 4))
+            if t.shape != body.t.shape:
+                _fail(f, f"must hold every body frame: {t.shape[0]} times, body.npz has {body.n_frames}",
+                      key="t")
+            off = np.abs(t - body.t) > TIME_TOLERANCE
+            if off.any():
+                k = _first_bad(off)
+                _fail(f, f"must be the body clock: {t[k]!r} s where body.npz has {body.t[k]!r} s",
+                      key="t", frame=k)
+            T = _check_array(d, "T_world_object", f, (t.shape[0], 4, 4), dims="(N,4,4)")
             _check_poses(T, f, "T_world_object", allow_nan_rows=False)
             objects[f.stem] = (t, T)
     cpath = folder / "calib.json"
     calib = _parse_calib(cpath)
     pdir = folder / "points"
-    return GroundTruth(gbody, objects, calib, pdir if pdir.is_dir() else None)
+    if pdir.is_dir():
+        return GroundTruth(gbody, objects, calib, pdir, _parse_gt_points(pdir, body.n_frames))
+    return GroundTruth(gbody, objects, calib, None, ())
 
 
 def read_capture(path: str | Path, load_gt: bool = True) -> Capture:
@@ -612,74 +748,135 @@ def read_capture(path: str | Path, load_gt: bool = True) -> Capture:
     objects = {}
     odir = root / "objects"
     if odir.is_dir():
-        for folder in sorted(p for p in odir.iterdir() if p.is_dir()):
+        for folder in sorted(p for p in odir.iterdir() if p.is_dir() and not p.name.startswith(".")):
             objects[folder.name] = _parse_object(folder)
     contacts = _parse_contacts(root / "contacts.json", objects, body.t)
     scene = read_points_file(root / "scene.ply") if (root / "scene.ply").exists() else None
     calib = _parse_calib(root / "calib.json")
-    gt = _parse_gt(root / "gt", body) if load_gt and (root / "gt").is_dir() else None
+    gt = _parse_gt(root / "gt", body, objects) if load_gt and (root / "gt").is_dir() else None
     log.debug("read capture %s: %d body frames, %d camera frames, %d objects",
               root, body.n_frames, len(camera.t), len(objects))
     return Capture(meta, body, camera, contacts, objects, scene, calib, gt, root)
 
 
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"{type(o).__name__} is not JSON serializable")
+
+
+def _write_json(path: Path, data: dict) -> None:
+    path.write_text(json.dumps(data, indent=2, allow_nan=False, default=_json_default) + "\n",
+                    encoding="utf-8")
+
+
+def _check_folder_name(name: str, what: str) -> None:
+    if not isinstance(name, str) or not name or name.startswith(".") or Path(name).name != name:
+        raise CaptureError(what, f"object name {name!r} must be a plain folder name "
+                                 "(no slashes, not empty, not starting with '.')")
+
+
 def write_capture(cap: Capture, path: str | Path, overwrite: bool = False,
-                  gt_points: dict[int, np.ndarray] | None = None) -> Path:
+                  gt_points: dict[int, np.ndarray] | None = None, validate: bool = True) -> Path:
     """Write ``cap`` as a capture folder at ``path``, atomically (temporary folder, then rename).
 
     ``gt_points`` optionally maps body-frame indices to ground-truth point clouds (P,3) that are
-    written to ``gt/points/frame_<index>.npy``.
+    written to ``gt/points/frame_<index>.npy``. With ``validate`` (the default) the written
+    folder is read back with :func:`read_capture` before it is moved into place, so a capture
+    that breaks the format raises :class:`CaptureError` (naming the file as it would be under
+    ``path``) and nothing is left behind. An existing ``path`` is only replaced with
+    ``overwrite=True``, and then only once the new folder is complete.
     """
     dest = Path(path)
     if dest.exists() and not overwrite:
         raise CaptureError(dest, "already exists (pass overwrite=True, or --force on the CLI)")
+    for name, obj in cap.objects.items():
+        _check_folder_name(name, "objects/")
+        mf = Path(obj.model_file)
+        if not obj.model_file or mf.is_absolute() or ".." in mf.parts:
+            raise CaptureError(f"objects/{name}/object.json", f"must be a file inside objects/{name}/, "
+                                                              f"got {obj.model_file!r}", key="model")
     dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
+    tag = uuid.uuid4().hex[:8]
+    tmp = dest.parent / f".{dest.name}.writing-{tag}"
+    old = dest.parent / f".{dest.name}.replaced-{tag}"
+    tmp.mkdir()  # plain mkdir: the folder gets the user's usual permissions (mkdtemp's are 0700)
     try:
-        meta = {"format": cap.meta.format, "version": cap.meta.version, "name": cap.meta.name,
-                "body_roles": cap.meta.body_roles, **cap.meta.extra}
-        (tmp / "meta.json").write_text(json.dumps(meta, indent=2))
-        np.savez(tmp / "body.npz", **_body_to_npz(cap.body))
-        np.savez(tmp / "camera.npz", t=np.asarray(cap.camera.t, np.float64),
-                 T_world_camera=np.asarray(cap.camera.T_world_camera, np.float64),
-                 confidence=np.asarray(cap.camera.confidence, np.float64))
-        contacts = {"intervals": [{"object": c.object, "start": float(c.start), "end": float(c.end),
-                                   "hands": c.hands} for c in cap.contacts]}
-        (tmp / "contacts.json").write_text(json.dumps(contacts, indent=2))
-        for name, obj in cap.objects.items():
-            od = tmp / "objects" / name
-            od.mkdir(parents=True)
-            oj = {"motion": obj.motion, "model": obj.model_file}
-            if obj.hinge is not None:
-                oj["hinge"] = {"point": np.asarray(obj.hinge.point).tolist(),
-                               "axis": np.asarray(obj.hinge.axis).tolist()}
-            (od / "object.json").write_text(json.dumps(oj, indent=2))
-            _write_model(od / obj.model_file, obj.model)
-            loc = obj.localizations
-            np.savez(od / "localizations.npz", t=np.asarray(loc.t, np.float64),
-                     T_world_object=np.asarray(loc.T_world_object, np.float64),
-                     confidence=np.asarray(loc.confidence, np.float64))
-        if cap.scene_points is not None:
-            _write_points_file(tmp / "scene.ply", cap.scene_points)
-        if not cap.calib.is_empty():
-            (tmp / "calib.json").write_text(json.dumps(_calib_to_json(cap.calib), indent=2))
-        if cap.gt is not None:
-            gd = tmp / "gt"
-            (gd / "objects").mkdir(parents=True)
-            np.savez(gd / "body.npz", **_body_to_npz(cap.gt.body))
-            for name, (t, T) in cap.gt.objects.items():
-                np.savez(gd / "objects" / f"{name}.npz", t=np.asarray(t, np.float64),
-                         T_world_object=np.asarray(T, np.float64))
-            (gd / "calib.json").write_text(json.dumps(_calib_to_json(cap.gt.calib), indent=2))
-            if gt_points:
-                (gd / "points").mkdir()
-                for idx, pts in sorted(gt_points.items()):
-                    np.save(gd / "points" / f"frame_{int(idx)}.npy", np.asarray(pts, np.float64))
-        if dest.exists():
-            shutil.rmtree(dest)
-        os.replace(tmp, dest)
+        _write_tree(cap, tmp, gt_points)
+        if validate:
+            try:
+                read_capture(tmp)
+            except CaptureError as e:
+                raise CaptureError(str(e.file).replace(str(tmp), str(dest)), e.detail,
+                                   key=e.key, frame=e.frame) from None
+        if dest.exists() or dest.is_symlink():
+            os.replace(dest, old)
+            try:
+                os.replace(tmp, dest)
+            except BaseException:
+                os.replace(old, dest)
+                raise
+            if old.is_dir() and not old.is_symlink():
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                old.unlink(missing_ok=True)
+        else:
+            os.replace(tmp, dest)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     cap.path = dest
+    log.debug("wrote capture %s", dest)
     return dest
+
+
+def _write_tree(cap: Capture, tmp: Path, gt_points: dict[int, np.ndarray] | None) -> None:
+    meta = {"format": cap.meta.format, "version": cap.meta.version, "name": cap.meta.name,
+            "body_roles": cap.meta.body_roles}
+    meta.update({k: v for k, v in cap.meta.extra.items() if k not in meta})
+    _write_json(tmp / "meta.json", meta)
+    np.savez(tmp / "body.npz", **_body_to_npz(cap.body))
+    np.savez(tmp / "camera.npz", t=np.asarray(cap.camera.t, np.float64),
+             T_world_camera=np.asarray(cap.camera.T_world_camera, np.float64),
+             confidence=np.asarray(cap.camera.confidence, np.float64))
+    contacts = {"intervals": [{"object": c.object, "start": float(c.start), "end": float(c.end),
+                               "hands": c.hands} for c in cap.contacts]}
+    _write_json(tmp / "contacts.json", contacts)
+    for name, obj in cap.objects.items():
+        od = tmp / "objects" / name
+        od.mkdir(parents=True)
+        oj = {"motion": obj.motion, "model": obj.model_file}
+        if obj.hinge is not None:
+            oj["hinge"] = {"point": np.asarray(obj.hinge.point, np.float64).tolist(),
+                           "axis": np.asarray(obj.hinge.axis, np.float64).tolist()}
+        _write_json(od / "object.json", oj)
+        (od / obj.model_file).parent.mkdir(parents=True, exist_ok=True)
+        _write_model(od / obj.model_file, obj.model)
+        loc = obj.localizations
+        np.savez(od / "localizations.npz", t=np.asarray(loc.t, np.float64),
+                 T_world_object=np.asarray(loc.T_world_object, np.float64),
+                 confidence=np.asarray(loc.confidence, np.float64))
+    if cap.scene_points is not None:
+        _write_points_file(tmp / "scene.ply", cap.scene_points)
+    if not cap.calib.is_empty():
+        _write_json(tmp / "calib.json", _calib_to_json(cap.calib))
+    if cap.gt is not None:
+        gd = tmp / "gt"
+        (gd / "objects").mkdir(parents=True)
+        np.savez(gd / "body.npz", **_body_to_npz(cap.gt.body))
+        for name, (t, T) in cap.gt.objects.items():
+            _check_folder_name(name, "gt/objects/")
+            np.savez(gd / "objects" / f"{name}.npz", t=np.asarray(t, np.float64),
+                     T_world_object=np.asarray(T, np.float64))
+        _write_json(gd / "calib.json", _calib_to_json(cap.gt.calib))
+        if gt_points:
+            (gd / "points").mkdir()
+            for idx, pts in sorted(gt_points.items()):
+                np.save(gd / "points" / f"frame_{int(idx)}.npy", np.asarray(pts, np.float64))
+        elif gt_points is None and cap.gt.points_dir is not None and cap.gt.point_frames:
+            # a capture that was read: carry its point clouds over
+            (gd / "points").mkdir()
+            for idx in cap.gt.point_frames:
+                shutil.copyfile(cap.gt.points_dir / f"frame_{idx}.npy", gd / "points" / f"frame_{idx}.npy")
