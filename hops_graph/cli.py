@@ -59,6 +59,35 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_metrics(metrics: dict | None) -> None:
+    if not metrics:
+        return
+    overall = metrics.get("overall", {})
+    keys = ("head_ate_m", "root_ate_m", "mpjpe_cm", "e_obj_cm", "contact_gap_cm", "obj_end_pos_cm",
+            "obj_end_rot_deg", "constraint_violation_mm")
+    parts = [f"{k}={overall[k]:.3f}" for k in keys if isinstance(overall.get(k), (int, float))]
+    print("metrics: " + " ".join(parts))
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .pipeline import run_to_folder
+
+    res = run_to_folder(args.capture, args.solver, args.out, args.config, args.set)
+    stages = ", ".join(f"{k} {v:.2f} s" for k, v in res.stage_times.items())
+    print(f"{args.solver} on {res.capture_name}: {stages}; wrote {args.out}")
+    _print_metrics(res.metrics)
+    return 0
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from .pipeline import evaluate_folder
+
+    metrics = evaluate_folder(args.result, args.capture)
+    _print_metrics(metrics)
+    print(f"wrote {args.result}/metrics.json")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -90,6 +119,22 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--force", action="store_true", help="replace the output folder if it exists")
     s.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     s.set_defaults(func=_cmd_simulate)
+
+    s = sub.add_parser("run", help="solve a capture with one solver and write the result folder",
+                       description="Solve a capture (hops, hps, hps-vol) and write trajectory.npz, TUM files, "
+                                   "config.toml, stats.json and, when the capture has gt/, metrics.json.")
+    s.add_argument("capture", help="capture folder")
+    s.add_argument("--solver", default="hops", help="hops (default), hps, hps-vol")
+    s.add_argument("--out", required=True, help="result folder to write")
+    s.add_argument("--config", default=None, metavar="FILE", help="TOML file of solver settings")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one setting, e.g. head_tape.mode=converged (repeatable)")
+    s.set_defaults(func=_cmd_run)
+
+    s = sub.add_parser("evaluate", help="recompute metrics.json of a result folder against a capture")
+    s.add_argument("result", help="result folder")
+    s.add_argument("--capture", required=True, help="capture folder with gt/")
+    s.set_defaults(func=_cmd_evaluate)
 
     s = sub.add_parser("demo", help="simulate the default scenario into ./hops-demo and summarize it")
     s.add_argument("--out", default="hops-demo", help="folder to write (default ./hops-demo)")

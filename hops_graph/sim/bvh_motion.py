@@ -1,0 +1,334 @@
+"""Ground truth driven by a recorded BVH clip (e.g. the CMU database's "pull a heavy object").
+
+The body of the truth is the clip's own skeleton and motion (:func:`hops_graph.bvh.read_bvh`),
+resampled to the configured rate (slerp of the joint rotations, linear root translation; a first
+frame that is the reference T-pose is dropped). A contact interval is chosen in the clip (where
+both hands are close together in front of the body, 0.25-1.3 m high, and moving; or
+``ScenarioConfig.bvh_contact_s``), and a floor-bound crate with a pull handle is made to follow
+the hands over it: the handle bar's position from the hands' midpoint, the yaw from the
+left-right hand vector, both smoothed, held still for the first and last 0.3 s of the contact and
+never moving outside it; the crate body sits behind the bar, clear of the legs. When the hands
+hold nothing (a walk), the crate is pushed like a cart ahead of the smoothed root path instead,
+from 40 % of the clip to its end. Where the contact points would be out of reach, the interval
+is shortened to the part that is in reach (or a ConfigError says so). The clip is rotated and
+translated in XY to the place of the living room where its path and the crate's sweep keep the
+most clearance. Finally both arms are corrected by IK
+(:func:`~hops_graph.sim.motion.correct_arm_ik`, which keeps the recorded elbow swivel) so that
+the wrists sit exactly on the crate's contact points, blending in and out over 0.4 s.
+"""
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial.transform import Rotation, Slerp
+
+from ..bvh import read_bvh
+from ..capture import ContactInterval
+from ..errors import ConfigError
+from ..geometry import make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix, transform_points, yaw_of
+from ..kinematics import forward_kinematics_matrices
+from .motion import arm_chain, correct_arm_ik, smootherstep
+from .scene import ClearanceMap, crate_spec, default_flat, room_points
+from .truth import ContactTruth, ObjectTruth, Truth
+
+log = logging.getLogger(__name__)
+
+#: Crate depth along the pulling direction, m.
+CRATE_DEPTH = 0.5
+#: The object holds still for this long at each end of the contact, s.
+HOLD_S = 0.3
+#: Hands blend from the recorded motion onto the contact points over this long, s.
+BLEND_S = 0.4
+
+
+def resample_clip(t: np.ndarray, rotvec: np.ndarray, root: np.ndarray, rate_hz: float):
+    """Joint rotations (slerp) and root translation (linear) at ``rate_hz`` from time ``t[0]``."""
+    tn = np.arange(0.0, t[-1] - t[0] + 1e-9, 1.0 / rate_hz) + t[0]
+    J = rotvec.shape[1]
+    out = np.empty((len(tn), J, 3))
+    for j in range(J):
+        out[:, j] = Slerp(t, Rotation.from_rotvec(rotvec[:, j]))(tn).as_rotvec()
+    tr = np.column_stack([np.interp(tn, t, root[:, i]) for i in range(3)])
+    return tn - t[0], out, tr
+
+
+def choose_contact(t: np.ndarray, x: np.ndarray, R_root: np.ndarray, il: int, ir: int,
+                   rate_hz: float) -> tuple[int, int, str]:
+    """Contact frames (first, last) where both hands are within 0.6 m of each other, their
+    midpoint 0.1 m or more in front of the root and 0.25-1.3 m high, and it moves faster than
+    0.15 m/s (longest such run, gaps below 0.5 s closed, widened by 0.3 s); else the middle half."""
+    n = len(t)
+    mid = 0.5 * (x[:, il] + x[:, ir])
+    gap = np.linalg.norm(x[:, il] - x[:, ir], axis=1)
+    fwd = R_root[:, :2, 0]
+    fwd = fwd / np.maximum(np.linalg.norm(fwd, axis=1, keepdims=True), 1e-9)
+    ahead = np.einsum("ni,ni->n", mid[:, :2] - x[:, 0, :2], fwd)
+    sm = ndimage.gaussian_filter1d(mid[:, :2], 0.25 * rate_hz, axis=0, mode="nearest")
+    speed = np.linalg.norm(np.gradient(sm, 1.0 / rate_hz, axis=0), axis=1)
+    ok = (gap < 0.6) & (ahead > 0.1) & (mid[:, 2] > 0.25) & (mid[:, 2] < 1.3) & (speed > 0.15)
+    ok = ndimage.binary_closing(ok, structure=np.ones(max(1, int(0.5 * rate_hz))))
+    lab, k = ndimage.label(ok)
+    margin = int(round(0.5 * rate_hz))
+    if k:
+        sizes = ndimage.sum(ok, lab, index=np.arange(1, k + 1))
+        best = int(np.argmax(sizes)) + 1
+        idx = np.flatnonzero(lab == best)
+        pad = int(round(0.3 * rate_hz))
+        a, b = max(idx[0] - pad, margin), min(idx[-1] + pad, n - 1 - margin)
+        if (b - a) / rate_hz >= 1.5:
+            return int(a), int(b), "hands"
+    return n // 4, (3 * n) // 4, "middle"
+
+
+def _follow(ref_xy: np.ndarray, ref_yaw: np.ndarray, offset: float, k0: int, k1: int, rate_hz: float,
+            hold_s: tuple[float, float]) -> np.ndarray:
+    """Planar crate poses (x, y, yaw) (N,3): ``offset`` m ahead of a reference trajectory over the
+    contact k0..k1, held still for ``hold_s`` (start, end) s at its ends and easing in and out over
+    0.5 s, exactly constant outside the contact."""
+    n = len(ref_xy)
+    q = np.column_stack([ref_xy + offset * np.column_stack([np.cos(ref_yaw), np.sin(ref_yaw)]), ref_yaw])
+    a = k0 + int(round(hold_s[0] * rate_hz))
+    b = k1 - int(round(hold_s[1] * rate_hz))
+    r = max(1, min(int(round(0.5 * rate_hz)), (b - a) // 3))
+    k = np.arange(n)
+    w_in = smootherstep((k - a) / r)[:, None]
+    w_out = smootherstep((b - k) / r)[:, None] if b < n - 1 else np.ones((n, 1))
+    qa, qb = q[a].copy(), q[b].copy()
+    out = q + (1.0 - w_in) * (qa - q) + (1.0 - w_out) * (qb - q)
+    out[k <= a] = qa
+    out[k >= b] = qb
+    return out
+
+
+def _place(room, root_xy: np.ndarray, outline_xy: np.ndarray, rng: np.random.Generator):
+    """Yaw (rad) and translation (2,) that put the clip where it keeps the most clearance."""
+    cm = ClearanceMap(room)
+    pts_r = root_xy[:: max(1, len(root_xy) // 150)]
+    pts_o = outline_xy[:: max(1, len(outline_xy) // 400)]
+    c = np.concatenate([pts_r, pts_o]).mean(axis=0)
+    sx, sy = room.size
+    x_hi = room.partition_x if room.partition_x is not None else sx
+    gx, gy = np.meshgrid(np.arange(0.8, x_hi - 0.8, 0.2), np.arange(0.8, sy - 0.8, 0.2), indexing="ij")
+    g = np.column_stack([gx.ravel(), gy.ravel()])
+    best = []
+    for psi in np.deg2rad(np.arange(0.0, 360.0, 15.0)):
+        Rm = rot_z(psi)[:2, :2]
+        pr = (pts_r - c) @ Rm.T
+        po = (pts_o - c) @ Rm.T
+        cr = cm.clearance(g[:, None, :] + pr[None]).min(axis=1) - 0.3
+        co = cm.clearance(g[:, None, :] + po[None]).min(axis=1) - 0.05
+        score = np.minimum(cr, co)
+        for i in np.argsort(-score)[:3]:
+            best.append((float(score[i]), float(psi), g[i] - Rm @ c))
+    top = max(s for s, _, _ in best)
+    good = [b for b in best if b[0] >= top - 0.03]
+    score, psi, tr = good[int(rng.integers(len(good)))]
+    if score < 0:
+        log.warning("the BVH clip does not fit the room with clearance (short by %.2f m)", -score)
+    return psi, tr, score
+
+
+def _design(x, Rw, parents, offsets, il, ir, k0, k1, how, rate, mode=None):
+    """The crate (planar poses (N,3), spec, contacts) for contact frames k0..k1. ``mode`` "hands"
+    follows the hands when they are close together in front of the body, "body" pushes a cart-like
+    crate ahead of the body otherwise (then a "middle" contact runs from 40 % of the clip to its end)."""
+    n = len(x)
+    mid = 0.5 * (x[:, il] + x[:, ir])
+    lr = x[:, il] - x[:, ir]
+    sel = slice(k0, k1 + 1)
+    if mode is None:
+        fwd = Rw[:, 0, :2, 0]
+        ahead = np.einsum("ni,ni->n", mid[:, :2] - x[:, 0, :2], fwd / np.linalg.norm(fwd, axis=1, keepdims=True))
+        mode = "hands" if (np.linalg.norm(lr[sel], axis=1).mean() < 0.6 and ahead[sel].mean() > 0.1) else "body"
+        if mode == "body" and how == "middle":
+            k0, k1 = int(0.4 * n), n - 1
+            sel = slice(k0, k1 + 1)
+    chains = [arm_chain(parents, offsets, j) for j in (il, ir)]
+    if mode == "hands":
+        # follow the hands: midpoint and the left-right vector, smoothed
+        width_h = float(np.linalg.norm(lr[sel], axis=1).mean())
+        low = []  # the crate's top: the hands' mean height, raised where a stretched arm cannot reach
+        for j, chain in zip((il, ir), chains):
+            S = x[sel, chain.shoulder]
+            horiz = np.linalg.norm(x[sel, j, :2] - S[:, :2], axis=1)
+            low.append(S[:, 2] - np.sqrt(np.maximum((0.95 * chain.length) ** 2 - horiz ** 2, 0.0)))
+        top = float(np.clip(max(mid[sel, 2].mean(), float(np.max(low)) + 0.02), 0.27, 1.12))
+        ref_xy = ndimage.gaussian_filter1d(mid[:, :2], 0.2 * rate, axis=0, mode="nearest")
+        ref_yaw = ndimage.gaussian_filter1d(np.unwrap(np.arctan2(-lr[:, 0], lr[:, 1])), 0.4 * rate, mode="nearest")
+        q = _follow(ref_xy, ref_yaw, 0.0, k0, k1, rate, (HOLD_S, HOLD_S))
+    else:
+        # the hands do not hold anything: a cart-like crate pushed ahead of the body
+        width_h = 0.8 * float(np.linalg.norm(x[0, chains[0].shoulder] - x[0, chains[1].shoulder]))
+        L = min(c.length for c in chains)
+        a = 0.3 * L / 0.58
+        hs = float(np.median([np.median(x[sel, c.shoulder, 2]) for c in chains]))
+        top = float(np.clip(hs - np.sqrt(max((0.82 * L) ** 2 - a ** 2, 0.0)), 0.27, 1.12))
+        ref_xy = ndimage.gaussian_filter1d(x[:, 0, :2], 0.5 * rate, axis=0, mode="nearest")
+        ref_yaw = ndimage.gaussian_filter1d(np.unwrap(yaw_of(Rw[:, 0])), 0.5 * rate, mode="nearest")
+        q = _follow(ref_xy, ref_yaw, a, k0, k1, rate, (0.0, HOLD_S if k1 < n - 1 else 0.0))
+    # keep the crate clear of the legs and trunk: a handle bar at the hands, the crate behind it
+    arm = _arm_joints(parents, chains)
+    span = max(0.4, width_h + 0.1)
+    box_h = float(np.clip(top - 0.12, 0.25, 0.8))
+    c, s = np.cos(q[sel, 2]), np.sin(q[sel, 2])
+    rel = x[sel][:, ~arm, :2] - q[sel, None, :2]
+    fx = c[:, None] * rel[..., 0] + s[:, None] * rel[..., 1]
+    fy = -s[:, None] * rel[..., 0] + c[:, None] * rel[..., 1]
+    near = (np.abs(fy) < span / 2 + 0.15) & (x[sel][:, ~arm, 2] < box_h + 0.1)
+    gap = float(np.clip((fx[near].max() if near.any() else 0.0) + 0.12, 0.05, 0.8))
+    shift = gap + CRATE_DEPTH / 2
+    q = q.copy()
+    q[:, :2] += shift * np.column_stack([np.cos(q[:, 2]), np.sin(q[:, 2])])
+    spec = crate_spec(width_m=span + 0.06, depth_m=CRATE_DEPTH, height_m=box_h, handle_z_m=top - 0.03,
+                      handle_gap_m=gap, handle_span_m=span)
+    contacts = {"left_hand": np.array([-shift, width_h / 2, top]),
+                "right_hand": np.array([-shift, -width_h / 2, top])}
+    return mode, k0, k1, q, spec, contacts
+
+
+def _arm_joints(parents, chains) -> np.ndarray:
+    """Mask of the joints at or below either shoulder."""
+    J = len(parents)
+    arm = np.zeros(J, bool)
+    for c in chains:
+        arm[c.shoulder] = True
+    for j in range(J):
+        if parents[j] >= 0 and arm[parents[j]]:
+            arm[j] = True
+    return arm
+
+
+def _target_reach(x, q, contacts, parents, offsets, il, ir, k0, k1) -> np.ndarray:
+    """Largest shoulder-to-contact distance over both arms / arm length, at frames k0..k1."""
+    sel = slice(k0, k1 + 1)
+    T = make_pose(rot_z(q[sel, 2]), np.column_stack([q[sel, :2], np.zeros(k1 + 1 - k0)]))
+    out = np.zeros(k1 + 1 - k0)
+    for role, j in (("left_hand", il), ("right_hand", ir)):
+        chain = arm_chain(parents, offsets, j)
+        d = np.linalg.norm(transform_points(T, contacts[role]) - x[sel, chain.shoulder], axis=1)
+        out = np.maximum(out, d / chain.length)
+    return out
+
+
+def build_bvh_truth(path: str | Path, scenario: str, seed: int, cfg) -> Truth:
+    """The truth of a BVH clip with a dragged crate following its hands (see the module docstring).
+    ``scenario`` only names the result; the interaction is always a two-handed drag."""
+    motion = read_bvh(path)
+    body = motion.body
+    rate = cfg.rate_hz
+    rv, root, t_src = body.local_rotvec, body.root_translation, body.t
+    if body.n_frames > 2:  # a reference T-pose in frame 0 (CMU): drop it
+        d = Rotation.from_rotvec(rv[0]).inv() * Rotation.from_rotvec(rv[1])
+        if np.max(d.magnitude()) > np.deg2rad(20.0):
+            rv, root, t_src = rv[1:], root[1:], t_src[1:]
+    if t_src[-1] - t_src[0] < 2.0:
+        raise ConfigError(f"{path}: the clip is {t_src[-1] - t_src[0]:.2f} s long; at least 2 s are needed")
+    t, rv, root = resample_clip(t_src, rv, root, rate)
+    n = len(t)
+    parents, offsets, names = body.parents, body.offsets, body.joint_names
+    roles = dict(motion.roles)
+    il, ir = names.index(roles["left_hand"]), names.index(roles["right_hand"])
+    R = rotvec_to_matrix(rv)
+    x, Rw = forward_kinematics_matrices(parents, offsets, R, root)
+
+    if cfg.bvh_contact_s is not None:
+        a, b = (int(round(v * rate)) for v in cfg.bvh_contact_s)
+        if not 0 <= a < b <= n - 1 or (b - a) / rate < 1.5:
+            raise ConfigError(f"bvh_contact_s {cfg.bvh_contact_s} must lie within the clip (0-{t[-1]:.2f} s) "
+                              "and span at least 1.5 s")
+        k0, k1, how = a, b, "config"
+    else:
+        k0, k1, how = choose_contact(t, x, Rw[:, 0], il, ir, rate)
+    plans = [(k0, k1, how, None)]
+    if how != "middle":
+        plans.append((n // 4, (3 * n) // 4, "middle", "body"))
+    for k0, k1, how, mode in plans:
+        for attempt in range(3):
+            mode, k0, k1, q, spec, contacts = _design(x, Rw, parents, offsets, il, ir, k0, k1, how, rate, mode)
+            reach = _target_reach(x, q, contacts, parents, offsets, il, ir, k0, k1)
+            if reach.max() <= 0.999:
+                break
+            # keep the longest stretch where the crate is within reach, and design it again
+            lab, nlab = ndimage.label(reach <= 0.98)
+            if nlab == 0:
+                break
+            sizes = ndimage.sum(np.ones_like(reach), lab, index=np.arange(1, nlab + 1))
+            idx = np.flatnonzero(lab == int(np.argmax(sizes)) + 1)
+            if (idx[-1] - idx[0]) / rate < 1.5:
+                break
+            k0, k1, how = k0 + int(idx[0]), k0 + int(idx[-1]), how + "+reach"
+        if reach.max() <= 0.999:
+            break
+    if reach.max() > 0.999:
+        raise ConfigError(f"{path}: no part of the clip lets both hands hold a floor-bound object (the contact "
+                          f"points lie up to {reach.max():.2f} arm lengths from the shoulders); set "
+                          "ScenarioConfig.bvh_contact_s to a part where the hands are low and in front of the body")
+
+    # placement in the room
+    rng = np.random.default_rng(seed)
+    story_rng, scene_rng = rng.spawn(2)
+    room = default_flat()
+    outline = spec.outline()
+    ow = []
+    for k in range(k0, k1 + 1, max(1, (k1 - k0) // 30)):
+        c, s = np.cos(q[k, 2]), np.sin(q[k, 2])
+        ow.append(outline @ np.array([[c, s], [-s, c]]) + q[k, :2])
+    psi, tr, score = _place(room, root[:, :2], np.concatenate(ow), story_rng)
+    P = rot_z(psi)
+    root = root @ P.T
+    root[:, :2] += tr
+    R[:, 0] = P @ R[:, 0]
+    x, Rw = forward_kinematics_matrices(parents, offsets, R, root)
+    qxy = q[:, :2] @ P[:2, :2].T + tr
+    T_obj = make_pose(rot_z(q[:, 2] + psi), np.column_stack([qxy, np.zeros(n)]))
+    T_obj[: k0 + 1] = T_obj[k0].copy()
+    T_obj[k1:] = T_obj[k1].copy()
+
+    # arms onto the contact points
+    nb = int(round(BLEND_S * rate))
+    k = np.arange(n)
+    w = np.where(k < k0, smootherstep(1.0 - (k0 - k) / nb), np.where(k > k1, smootherstep(1.0 - (k - k1) / nb), 1.0))
+    act = w > 0
+    heading = yaw_of(Rw[:, 0])
+    reach = {}
+    for role, sgn in (("left_hand", 1.0), ("right_hand", -1.0)):
+        j = names.index(roles[role])
+        chain = arm_chain(parents, offsets, j)
+        tgt = transform_points(T_obj, contacts[role])
+        P_t = x[:, j] + w[:, None] * (tgt - x[:, j])
+        pole = np.einsum("nij,j->ni", rot_z(heading), np.array([-0.4, sgn * 0.55, -0.75]))
+        R_sh, R_el, rr = correct_arm_ik(x[act, chain.shoulder], Rw[act, chain.parent], R[act, chain.shoulder],
+                                        R[act, chain.elbow], x[act, chain.elbow], P_t[act], chain, pole[act])
+        R[act, chain.shoulder] = R_sh
+        R[act, chain.elbow] = R_el
+        reach[role] = float(rr[(k[act] >= k0) & (k[act] <= k1)].max())
+    rv = matrix_to_rotvec(R)
+
+    interval = ContactInterval("crate", float(t[k0]), float(t[k1]), "both")
+    obj = ObjectTruth("crate", "drag", spec.model(), T_obj)
+    truth = Truth(name=f"bvh-{Path(path).stem}", t=t, joint_names=tuple(names), parents=np.asarray(parents).copy(),
+                  offsets=np.asarray(offsets, np.float64).copy(), roles=roles, local_rotvec=rv,
+                  root_translation=root, objects={"crate": obj},
+                  contacts=[ContactTruth(interval, {r: p.copy() for r, p in contacts.items()})],
+                  scene_points=room_points(room, cfg.scene_point_spacing_m, scene_rng))
+    truth.extra = {
+        "scenario": scenario, "seed": int(seed), "generator": "bvh", "source": str(path),
+        "contact_choice": how, "object_follows": mode, "placement_yaw_deg": float(np.rad2deg(psi)),
+        "placement_clearance_m": float(score), "max_reach_ratio": reach,
+        "segments": [{"kind": "clip", "start": 0.0, "end": float(t[-1])},
+                     {"kind": "contact", "start": float(t[k0]), "end": float(t[k1])}],
+        "interactions": [{"object": "crate", "kind": "pull", "hands": "both", "frames": [int(k0), int(k1)],
+                          "start": float(t[k0]), "end": float(t[k1])}],
+        "room": room.to_dict(),
+    }
+    if scenario not in ("drag-chair", "push-table"):
+        log.warning("scenario '%s' with a BVH clip: the clip drives a two-handed drag of a crate", scenario)
+    from .scenarios import check_contacts
+
+    check_contacts(truth, tol_m=0.01)
+    log.info("BVH truth from %s: %.1f s, contact %.2f-%.2f s (%s), crate %.2f x %.2f x %.2f m",
+             path, t[-1], t[k0], t[k1], how, CRATE_DEPTH, spec.parts[0].size[1], spec.parts[0].size[2])
+    return truth
