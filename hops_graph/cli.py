@@ -32,6 +32,7 @@ def _sim_config(args: argparse.Namespace):
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .capture import read_capture
     from .sim import simulate_to_folder
     from .summary import format_summary, summarize_capture
 
@@ -39,7 +40,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     res = simulate_to_folder(args.out, args.scenario, args.seed, cfg, motion_bvh=args.motion,
                              overwrite=args.force)
     if not args.quiet:
-        print(format_summary(summarize_capture(res.capture)))
+        print(format_summary(summarize_capture(read_capture(args.out))))
         print(f"wrote {args.out} (truth {res.truth_s:.1f} s, sensors {res.sensors_s:.1f} s)")
     return 0
 
