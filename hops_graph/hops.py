@@ -1,0 +1,430 @@
+"""The HOPS reference pipeline (Guzov, Sattler, Pons-Moll), step by step, and its two baselines.
+
+The steps (paper sec. 4, supplementary 7; ``notes/method.md``):
+
+1. registration (supp. 7.2): X^WZ by RANSAC with a time-offset grid search, X^IC by the chordal
+   mean of the K=5 closest frames (:mod:`hops_graph.registration`); calibration given in
+   ``calib.json`` is used instead;
+2. step 4: bend the head's XY path to the camera positions with confidence >= 0.5 (F_tr, eq. 5);
+3. step 5: apply the XY shift and the yaw change of the bent path to the body, frame by frame;
+4. sec. 4.2: object anchors from the object's localizations (DBSCAN, largest cluster averaged);
+5. sec. 4.2: at each interaction start, relocate the body so the contacting hands touch the
+   object (r_offset, spread with F_tr from one control point), then track the object from the
+   hands (two-hand drag, one-hand drag, hinge);
+6. sec. 4.3: c_e = O_e O_s^-1 c_s; bend the hand paths to {c_s, c_e} with F_tr, project them on
+   the hinge circle for hinged objects, deform the pose with F_theta (arms, shoulders, pelvis, w
+   extra frames on each side), and track the object from the refined hands.
+
+Baselines of the paper: ``hps`` = steps 1-3 with every object resting at its first anchor;
+``hps-vol`` = steps 1-4 with the object interpolated between its anchors during each interaction
+(linear in position, spherical in rotation).
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+import numpy as np
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation, Slerp
+
+from .anchors import Anchor, AnchorConfig, object_anchors
+from .bending import bend_pose, bend_trajectory
+from .capture import BodyStream, Capture, ContactInterval
+from .errors import SolverError
+from .geometry import make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix
+from .kinematics import forward_kinematics
+from .registration import RegistrationConfig, RegistrationResult, register
+from .result import SolveResult
+from .solvers import Solver
+from .tracking import track_object
+
+log = logging.getLogger(__name__)
+
+Variant = Literal["hops", "hps", "hps-vol"]
+
+
+@dataclass(frozen=True)
+class TapeConfig:
+    """One F_tr call (eq. 1-2; :func:`hops_graph.bending.bend_trajectory`). ``mode``: ``authors``
+    (their Adam budget, quirks included) or ``converged`` (the same energy to convergence);
+    ``lam``: tape rigidity lambda (m per rad of mean |curvature change|); ``lr``: Adam step (rad,
+    authors mode); ``iterations``: Adam steps (authors) or the cap on solver steps (converged),
+    None for the mode's default (1000 and 20000); ``anchor``: ``origin`` (the authors' tape starts
+    at the world origin) or ``first-point``; ``penalty``: ``l1`` (the authors') or ``l2``."""
+
+    mode: Literal["authors", "converged"] = "authors"
+    lam: float = 1e3
+    lr: float = 1e-4
+    iterations: int | None = None
+    anchor: Literal["origin", "first-point"] = "origin"
+    penalty: Literal["l1", "l2"] = "l1"
+
+
+@dataclass(frozen=True)
+class PoseBendConfig:
+    """F_theta settings (eq. 3-4; :func:`hops_graph.bending.bend_pose`). ``window_frames``: the
+    paper's w, extra body frames optimized on each side of an interaction; ``lam``: weight of the
+    pose and translation bending energies (m per rad, m per m); ``lr``: Adam step (rad or m);
+    ``iterations``: Adam steps (authors) or the L-BFGS cap (converged), None for the mode's
+    default; ``mode``: ``authors`` (Adam budget) or ``converged``; ``control_stride``: every how
+    many body frames of the interaction a hand target is a control point (1 = every frame)."""
+
+    mode: Literal["authors", "converged"] = "authors"
+    window_frames: int = 15
+    lam: float = 1e-2
+    lr: float = 1e-3
+    iterations: int | None = None
+    control_stride: int = 2
+
+
+@dataclass(frozen=True)
+class RelocationConfig:
+    """Contact relocation at an interaction's start (sec. 4.2): ``iterations`` of moving the hands
+    by the mean offset to their ``k_nearest`` object points (XY only when ``xy_only``);
+    ``model_points``: points sampled on the object model; the offset is spread over the path with
+    F_tr from one control point (``tape``)."""
+
+    iterations: int = 300
+    k_nearest: int = 20
+    xy_only: bool = True
+    model_points: int = 2000
+    tape: TapeConfig = field(default_factory=TapeConfig)
+
+
+@dataclass(frozen=True)
+class HopsConfig:
+    """Every setting of the reference pipeline; the defaults are the authors'."""
+
+    registration: RegistrationConfig = field(default_factory=RegistrationConfig)
+    head_tape: TapeConfig = field(default_factory=TapeConfig)
+    anchors: AnchorConfig = field(default_factory=AnchorConfig)
+    relocation: RelocationConfig = field(default_factory=RelocationConfig)
+    hand_tape: TapeConfig = field(default_factory=TapeConfig)
+    pose: PoseBendConfig = field(default_factory=PoseBendConfig)
+    gate: float = 0.5
+    seed: int = 0
+
+
+# ----------------------------------------------------------------------------- small pure steps
+def body_in_world(body: BodyStream, T_world_imu: np.ndarray) -> BodyStream:
+    """The IMU body mapped by X^WZ: root rotation and translation expressed in W."""
+    R_root = T_world_imu[:3, :3] @ rotvec_to_matrix(body.local_rotvec[:, 0])
+    rv = body.local_rotvec.copy()
+    rv[:, 0] = matrix_to_rotvec(R_root)
+    tr = body.root_translation @ T_world_imu[:3, :3].T + T_world_imu[:3, 3]
+    return BodyStream(body.t, body.joint_names, body.parents, body.offsets, rv, tr)
+
+
+def fk(body: BodyStream) -> tuple[np.ndarray, np.ndarray]:
+    return forward_kinematics(body.parents, body.offsets, body.local_rotvec, body.root_translation)
+
+
+def camera_head_controls(capture: Capture, reg: RegistrationResult, gate: float) -> np.ndarray:
+    """Control points (N,2) for the head's XY path: the head position implied by each gated camera
+    localization (T_world_camera @ inv(X^IC)), at the nearest body frame; NaN rows elsewhere."""
+    cam = capture.camera
+    t_body = capture.body.t
+    ok = cam.gated(gate)
+    ctrl = np.full((len(t_body), 2), np.nan)
+    if not ok.any():
+        return ctrl
+    T_head = cam.T_world_camera[ok] @ np.linalg.inv(reg.T_head_camera)
+    tb = cam.t[ok] + reg.camera_time_offset_s
+    inside = (tb >= t_body[0]) & (tb <= t_body[-1])
+    idx = np.clip(np.searchsorted(t_body, tb[inside]), 0, len(t_body) - 1)
+    prev = np.clip(idx - 1, 0, len(t_body) - 1)
+    idx = np.where(np.abs(t_body[prev] - tb[inside]) < np.abs(t_body[idx] - tb[inside]), prev, idx)
+    ctrl[idx] = T_head[inside, :2, 3]
+    return ctrl
+
+
+def apply_xy_correction(body: BodyStream, old_xy: np.ndarray, new_xy: np.ndarray) -> BodyStream:
+    """Step 5: shift the root by the XY change of a bent path and turn it about z by the change of
+    the path's heading, frame by frame (Δγ_i = r̂_i - r_i, Δα_i = angle(v̂_i, v_i))."""
+    d = new_xy - old_xy
+    v = np.diff(old_xy, axis=0)
+    vh = np.diff(new_xy, axis=0)
+    ang = np.arctan2(v[:, 0] * vh[:, 1] - v[:, 1] * vh[:, 0], (v * vh).sum(axis=1))
+    dalpha = np.concatenate([ang[:1], ang]) if len(ang) else np.zeros(len(old_xy))
+    rv = body.local_rotvec.copy()
+    rv[:, 0] = matrix_to_rotvec(rot_z(dalpha) @ rotvec_to_matrix(rv[:, 0]))
+    tr = body.root_translation.copy()
+    tr[:, :2] += d
+    return replace(body, local_rotvec=rv, root_translation=tr)
+
+
+def relocate_hands(hands: np.ndarray, object_points: np.ndarray, iterations: int = 300,
+                   k_nearest: int = 20, xy_only: bool = True) -> np.ndarray:
+    """r_offset (3,): the shift that brings the hands (H,3) onto the object: ``iterations`` times,
+    move them by the mean offset to their ``k_nearest`` object points (sec. 4.2)."""
+    tree = cKDTree(object_points)
+    k = min(k_nearest, len(object_points))
+    offset = np.zeros(3)
+    for _ in range(iterations):
+        _, idx = tree.query(hands + offset, k=k)
+        idx = np.asarray(idx).reshape(len(hands), -1)
+        step = (object_points[idx].mean(axis=1) - (hands + offset)).mean(axis=0)
+        if xy_only:
+            step[2] = 0.0
+        offset += step
+        if np.linalg.norm(step) < 1e-7:
+            break
+    return offset
+
+
+def interpolate_poses_linear(T_a: np.ndarray, T_b: np.ndarray, n: int) -> np.ndarray:
+    """n poses (n,4,4) from T_a to T_b: linear in position, spherical (slerp) in rotation."""
+    s = np.linspace(0.0, 1.0, n)
+    slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([T_a[:3, :3], T_b[:3, :3]])))
+    R = slerp(s).as_matrix()
+    p = (1 - s)[:, None] * T_a[:3, 3] + s[:, None] * T_b[:3, 3]
+    return make_pose(R, p)
+
+
+def interval_frames(t: np.ndarray, c: ContactInterval) -> tuple[int, int]:
+    """First and last body frame inside a contact interval (inclusive)."""
+    s = int(np.searchsorted(t, c.start, side="left"))
+    e = int(np.searchsorted(t, c.end, side="right")) - 1
+    s = min(max(s, 0), len(t) - 1)
+    e = min(max(e, s), len(t) - 1)
+    return s, e
+
+
+def project_on_hinge_circle(points: np.ndarray, point: np.ndarray, axis: np.ndarray, radius: float) -> np.ndarray:
+    """Points (K,3) moved radially (about the hinge axis) onto the circle of ``radius``."""
+    axis = axis / np.linalg.norm(axis)
+    rel = points - point
+    along = rel @ axis
+    radial = rel - np.outer(along, axis)
+    norm = np.linalg.norm(radial, axis=1, keepdims=True)
+    radial = np.where(norm > 1e-9, radial / np.maximum(norm, 1e-12) * radius, radial)
+    return point + np.outer(along, axis) + radial
+
+
+def _bend(points_xy: np.ndarray, control: np.ndarray, tape: TapeConfig) -> np.ndarray:
+    params = {"lam": tape.lam, "lr": tape.lr, "anchor": tape.anchor, "penalty": tape.penalty}
+    if tape.iterations is not None:
+        params["iterations"] = tape.iterations
+    return bend_trajectory(points_xy, control, mode=tape.mode, **params)
+
+
+def arm_chain_joints(parents: np.ndarray, hand_joints: list[int]) -> np.ndarray:
+    """The joints F_theta may bend (supp. 7: hands, arms, shoulders, pelvis) for any skeleton: each
+    hand joint, its children, and its ancestors up to (not including) the first joint where the
+    tree branches (the chest), plus the root."""
+    parents = np.asarray(parents)
+    n_children = np.bincount(parents[parents >= 0], minlength=len(parents))
+    out = {0}
+    for h in hand_joints:
+        out.update(np.flatnonzero(parents == h).tolist())
+        out.add(int(h))
+        j = int(parents[h])
+        while j > 0 and n_children[j] <= 1:
+            out.add(j)
+            j = int(parents[j])
+    return np.array(sorted(out), dtype=np.int64)
+
+
+# ----------------------------------------------------------------------------- the pipeline
+@dataclass
+class _State:
+    body: BodyStream
+    objects: dict[str, np.ndarray]
+    stage_times: dict[str, float]
+    stats: dict
+
+
+def _timed(state: _State, name: str, t0: float) -> float:
+    t1 = time.perf_counter()
+    state.stage_times[name] = state.stage_times.get(name, 0.0) + (t1 - t0)
+    return t1
+
+
+def _check_inputs(capture: Capture, cfg: HopsConfig) -> None:
+    n_gate = int(capture.camera.gated(cfg.gate).sum())
+    if n_gate == 0:
+        raise SolverError(f"{capture.path or capture.meta.name}/camera.npz: no camera localization has "
+                          f"confidence >= {cfg.gate}; the head path cannot be registered or bent")
+
+
+def _anchors_for(capture: Capture, reg: RegistrationResult, cfg: HopsConfig) -> dict[str, list[Anchor | None]]:
+    out = {}
+    for name, obj in capture.objects.items():
+        mine = sorted((c for c in capture.contacts if c.object == name), key=lambda c: c.start)
+        out[name] = object_anchors(obj.localizations, mine, reg.camera_time_offset_s, cfg.anchors)
+        if all(a is None for a in out[name]):
+            raise SolverError(f"objects/{name}/localizations.npz: no localization has confidence >= "
+                              f"{cfg.anchors.gate}; the object cannot be anchored in the scene")
+    return out
+
+
+def _missing_anchor(capture: Capture, c: ContactInterval, i: int) -> SolverError:
+    return SolverError(f"contacts.json: interval {i} (object '{c.object}', {c.start:.2f}-{c.end:.2f} s) "
+                       f"has no object anchor before it: objects/{c.object}/localizations.npz holds no "
+                       f"localization with enough confidence before the interaction starts")
+
+
+def solve_reference(capture: Capture, cfg: HopsConfig, variant: Variant = "hops") -> SolveResult:
+    """Run the reference pipeline (``hops``) or one of its baselines (``hps``, ``hps-vol``)."""
+    _check_inputs(capture, cfg)
+    t0 = time.perf_counter()
+    state = _State(capture.body, {}, {}, {"variant": variant})
+
+    reg = register(capture, cfg.registration)
+    state.stats["registration"] = {"estimated": list(reg.estimated),
+                                   "camera_time_offset_s": reg.camera_time_offset_s}
+    state.body = body_in_world(capture.body, reg.T_world_imu)
+    t0 = _timed(state, "registration", t0)
+
+    # steps 4-5: bend the head path to the gated camera positions, carry the change to the body
+    x, _ = fk(state.body)
+    head = x[:, capture.role_index("head")]
+    control = camera_head_controls(capture, reg, cfg.gate)
+    state.stats["head_control_points"] = int(np.isfinite(control[:, 0]).sum())
+    bent = _bend(head[:, :2], control, cfg.head_tape)
+    state.body = apply_xy_correction(state.body, head[:, :2], bent)
+    t0 = _timed(state, "head_bending", t0)
+
+    n = capture.body.n_frames
+    anchors = _anchors_for(capture, reg, cfg)
+    for name in capture.objects:
+        first = next(a for a in anchors[name] if a is not None)
+        start = anchors[name][0] if anchors[name][0] is not None else first
+        state.objects[name] = np.repeat(start.T_world_object[None], n, axis=0)
+    t0 = _timed(state, "anchors", t0)
+
+    if variant == "hps":
+        # the object never moves: it rests at its first anchor
+        return _finish(capture, state, reg, variant)
+
+    order = sorted(range(len(capture.contacts)), key=lambda i: capture.contacts[i].start)
+    seen: dict[str, int] = {}
+    for i in order:
+        c = capture.contacts[i]
+        k = seen.get(c.object, 0)
+        seen[c.object] = k + 1
+        before, after = anchors[c.object][k], anchors[c.object][k + 1]
+        if before is None:
+            raise _missing_anchor(capture, c, i)
+        s, e = interval_frames(capture.body.t, c)
+        T_obj = state.objects[c.object]
+        if variant == "hps-vol":
+            end = after.T_world_object if after is not None else before.T_world_object
+            T_obj[s:e + 1] = interpolate_poses_linear(before.T_world_object, end, e - s + 1)
+            T_obj[e + 1:] = end
+            continue
+        _interaction(capture, state, cfg, c, s, e, before, after)
+        t0 = _timed(state, "interactions", t0)
+    return _finish(capture, state, reg, variant)
+
+
+def _interaction(capture: Capture, state: _State, cfg: HopsConfig, c: ContactInterval, s: int, e: int,
+                 before: Anchor, after: Anchor | None) -> None:
+    """Sec. 4.2-4.3 for one interaction: relocation, tracking from the hands, refinement."""
+    obj = capture.objects[c.object]
+    O_s = before.T_world_object
+    roles = c.hand_roles
+    hand_idx = [capture.role_index(r) for r in roles]
+    rng_seed = cfg.seed + s
+
+    # relocation: bring the contacting hands onto the object at the start, spread with F_tr
+    pts_obj = obj.model.sample_points(cfg.relocation.model_points, seed=rng_seed)
+    pts_w = pts_obj @ O_s[:3, :3].T + O_s[:3, 3]
+    x, _ = fk(state.body)
+    offset = relocate_hands(x[s, hand_idx], pts_w, cfg.relocation.iterations, cfg.relocation.k_nearest,
+                            cfg.relocation.xy_only)
+    root = state.body.root_translation[:, :2].copy()
+    ctrl = np.full_like(root, np.nan)
+    ctrl[s] = root[s] + offset[:2]
+    bent = _bend(root, ctrl, cfg.relocation.tape)
+    state.body = apply_xy_correction(state.body, root, bent)
+    if not cfg.relocation.xy_only and abs(offset[2]) > 0:
+        tr = state.body.root_translation.copy()
+        tr[:, 2] += offset[2]
+        state.body = replace(state.body, root_translation=tr)
+    state.stats.setdefault("relocation_offsets_m", []).append(float(np.linalg.norm(offset)))
+
+    # tracking from the hands
+    x, _ = fk(state.body)
+    hands = {r: x[s:e + 1, j] for r, j in zip(roles, hand_idx)}
+    hinge = obj.hinge
+    T_track = track_object(obj.motion, O_s, hands, hinge.point if hinge else None, hinge.axis if hinge else None)
+
+    if after is not None:
+        # refinement: the hand paths bent to {c_s, c_e}, then the pose deformed to follow them
+        O_e = after.T_world_object
+        M = O_e @ np.linalg.inv(T_track[0])
+        targets = {}
+        for r in roles:
+            h = hands[r]
+            c_s = h[0]
+            c_e = M[:3, :3] @ c_s + M[:3, 3]
+            ctrl = np.full((len(h), 2), np.nan)
+            ctrl[0], ctrl[-1] = c_s[:2], c_e[:2]
+            hb = h.copy()
+            hb[:, :2] = _bend(h[:, :2], ctrl, cfg.hand_tape)
+            if hinge is not None:
+                rel = c_s - hinge.point
+                radius = float(np.linalg.norm(rel - (rel @ hinge.axis) * hinge.axis))
+                hb = project_on_hinge_circle(hb, hinge.point, hinge.axis, radius)
+            targets[r] = hb
+        state.body = _deform_pose(capture, state.body, cfg.pose, s, e, roles, hand_idx, targets)
+        T_track = track_object(obj.motion, O_s, targets, hinge.point if hinge else None,
+                               hinge.axis if hinge else None)
+        rest = O_e
+    else:
+        rest = T_track[-1]
+    T_obj = state.objects[c.object]
+    T_obj[s:e + 1] = T_track
+    T_obj[e + 1:] = rest
+
+
+def _deform_pose(capture: Capture, body: BodyStream, pcfg: PoseBendConfig, s: int, e: int,
+                 roles: tuple[str, ...], hand_idx: list[int], targets: dict[str, np.ndarray]) -> BodyStream:
+    """F_theta over frames [s - w, e + w]: the contacting hands reach the bent hand paths in XY."""
+    stride = max(1, pcfg.control_stride)
+    frames = np.arange(s, e + 1, stride)
+    if frames[-1] != e:
+        frames = np.append(frames, e)
+    joint_rows, frame_rows, target_rows = [], [], []
+    for r, j in zip(roles, hand_idx):
+        joint_rows.append(np.full(len(frames), j))
+        frame_rows.append(frames)
+        target_rows.append(targets[r][frames - s, :2])
+    all_hands = [capture.role_index("left_hand"), capture.role_index("right_hand")]
+    free = arm_chain_joints(body.parents, all_hands)
+    params = {"lam": pcfg.lam, "lr": pcfg.lr, "window": pcfg.window_frames}
+    if pcfg.iterations is not None:
+        params["iterations"] = pcfg.iterations
+    out = bend_pose(body.local_rotvec, body.root_translation, body.parents, body.offsets,
+                    np.concatenate(joint_rows), np.concatenate(target_rows), np.concatenate(frame_rows),
+                    free_joints=free, mode=pcfg.mode, **params)
+    return replace(body, local_rotvec=out.local_rotvec, root_translation=out.root_translation)
+
+
+def _finish(capture: Capture, state: _State, reg: RegistrationResult, variant: str) -> SolveResult:
+    return SolveResult(solver=variant, capture_name=capture.meta.name, body=state.body,
+                       roles=dict(capture.meta.body_roles), objects=state.objects,
+                       stage_times=state.stage_times, stats=state.stats,
+                       T_head_camera=reg.T_head_camera)
+
+
+def _solve_hops(capture: Capture, cfg: HopsConfig) -> SolveResult:
+    return solve_reference(capture, cfg, "hops")
+
+
+def _solve_hps(capture: Capture, cfg: HopsConfig) -> SolveResult:
+    return solve_reference(capture, cfg, "hps")
+
+
+def _solve_hps_vol(capture: Capture, cfg: HopsConfig) -> SolveResult:
+    return solve_reference(capture, cfg, "hps-vol")
+
+
+HOPS_SOLVER = Solver("hops", HopsConfig, _solve_hops, "the HOPS reference pipeline (bending solver)")
+HPS_SOLVER = Solver("hps", HopsConfig, _solve_hps, "HPS (improved): steps 1-5, the object never moves")
+HPS_VOL_SOLVER = Solver("hps-vol", HopsConfig, _solve_hps_vol,
+                        "HPS + visual object localization: objects interpolated between anchors")
