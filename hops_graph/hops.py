@@ -94,15 +94,34 @@ class RelocationConfig:
     tape: TapeConfig = field(default_factory=TapeConfig)
 
 
+#: The head path's tape in the pipeline's default: the authors' energy (L1 curvature change, tape
+#: anchored at the world origin) run to convergence. lambda: with the mean-normalised terms the
+#: L1 energy is an exact penalty, and the tape moves only while lam * K / M (K control points, M
+#: curvature entries) is below the lever arm of the correction (metres): at the camera's density
+#: (K/M ~ 0.3) lam 1e3 leaves it rigid, so the default is lam 3 (a 1 m lever arm).
+CONVERGED_HEAD_TAPE = TapeConfig(mode="converged", lam=3.0)
+
+
 @dataclass(frozen=True)
 class HopsConfig:
-    """Every setting of the reference pipeline; the defaults are the authors'."""
+    """Every setting of the reference pipeline.
+
+    The steps and energies are the paper's and the authors' (L1 tape anchored at the world origin,
+    DBSCAN anchors, 300 relocation iterations on the 20 nearest points, hands, arms, shoulders and
+    pelvis for F_theta). By default every F_tr call is run to convergence (``mode = "converged"``)
+    rather than for the authors' Adam budget: with that budget the tape barely moves at lambda 1e3
+    and, on paths of thousands of frames, Adam's unit-size steps on the L1 term swing the far end
+    of the path by tens of centimetres even when every control point is already met (measured:
+    19 cm at the end of a 57 s capture). ``configs/hops-authors.toml`` restores the authors'
+    budget for every call (``hops-graph run --config configs/hops-authors.toml``).
+    """
 
     registration: RegistrationConfig = field(default_factory=RegistrationConfig)
-    head_tape: TapeConfig = field(default_factory=TapeConfig)
+    head_tape: TapeConfig = field(default_factory=lambda: CONVERGED_HEAD_TAPE)
     anchors: AnchorConfig = field(default_factory=AnchorConfig)
-    relocation: RelocationConfig = field(default_factory=RelocationConfig)
-    hand_tape: TapeConfig = field(default_factory=TapeConfig)
+    relocation: RelocationConfig = field(
+        default_factory=lambda: RelocationConfig(tape=TapeConfig(mode="converged")))
+    hand_tape: TapeConfig = field(default_factory=lambda: TapeConfig(mode="converged"))
     pose: PoseBendConfig = field(default_factory=PoseBendConfig)
     gate: float = 0.5
     seed: int = 0
