@@ -22,6 +22,7 @@ Baselines of the paper: ``hps`` = steps 1-3 with every object resting at its fir
 from __future__ import annotations
 
 import logging
+import sys
 import time
 from dataclasses import dataclass, field, replace
 from typing import Literal
@@ -84,10 +85,13 @@ class PoseBendConfig:
 class RelocationConfig:
     """Contact relocation at an interaction's start (sec. 4.2): ``iterations`` of moving the hands
     by the mean offset to their ``k_nearest`` object points (XY only when ``xy_only``);
-    ``model_points``: points sampled on the object model; the offset is spread over the path with
-    F_tr from one control point (``tape``)."""
+    ``model_points``: points sampled on the object model; the offset moves the interaction and is
+    spread over the path with F_tr from one control point (``tape``) over ``window_s`` seconds on
+    each side (the rest of the path keeps its place: a tape over the whole path would swing frames
+    minutes away)."""
 
     iterations: int = 300
+    window_s: float = 2.0
     k_nearest: int = 20
     xy_only: bool = True
     model_points: int = 2000
@@ -98,8 +102,12 @@ class RelocationConfig:
 #: anchored at the world origin) run to convergence. lambda: with the mean-normalised terms the
 #: L1 energy is an exact penalty, and the tape moves only while lam * K / M (K control points, M
 #: curvature entries) is below the lever arm of the correction (metres): at the camera's density
-#: (K/M ~ 0.3) lam 1e3 leaves it rigid, so the default is lam 3 (a 1 m lever arm).
-CONVERGED_HEAD_TAPE = TapeConfig(mode="converged", lam=3.0)
+#: (K/M ~ 0.3) lam 1e3 leaves it rigid, so the default is lam 3 (a 1 m lever arm). The solver
+#: steps are capped at 300: on a 10-minute capture (37k frames, 13k control points) 200 steps
+#: reach 5.7 cm head ATE in 9 s and 1000 steps 5.5 cm in 48 s.
+CONVERGED_HEAD_TAPE = TapeConfig(mode="converged", lam=3.0, iterations=300)
+#: The short tapes of the pipeline (relocation spread, hand paths), run to convergence.
+CONVERGED_TAPE = TapeConfig(mode="converged", iterations=300)
 
 
 @dataclass(frozen=True)
@@ -120,8 +128,8 @@ class HopsConfig:
     head_tape: TapeConfig = field(default_factory=lambda: CONVERGED_HEAD_TAPE)
     anchors: AnchorConfig = field(default_factory=AnchorConfig)
     relocation: RelocationConfig = field(
-        default_factory=lambda: RelocationConfig(tape=TapeConfig(mode="converged")))
-    hand_tape: TapeConfig = field(default_factory=lambda: TapeConfig(mode="converged"))
+        default_factory=lambda: RelocationConfig(tape=CONVERGED_TAPE))
+    hand_tape: TapeConfig = field(default_factory=lambda: CONVERGED_TAPE)
     pose: PoseBendConfig = field(default_factory=PoseBendConfig)
     gate: float = 0.5
     seed: int = 0
@@ -194,6 +202,35 @@ def relocate_hands(hands: np.ndarray, object_points: np.ndarray, iterations: int
     return offset
 
 
+def spread_offset(path_xy: np.ndarray, s: int, e: int, offset_xy: np.ndarray, window: int,
+                  tape: TapeConfig) -> np.ndarray:
+    """The XY path with the frames of an interaction [s, e] moved by ``offset_xy``, the change
+    spread with F_tr from one control point over ``window`` frames before s (a tape fixed at
+    frame s - window, control point at s) and, mirrored, after e. Frames farther away keep their
+    place; the windows' tapes are anchored at their far end (``first-point``)."""
+    out = path_xy.copy()
+    n = len(path_xy)
+    win_tape = replace(tape, anchor="first-point")
+    a = max(0, s - window)
+    if s - a >= 2:
+        ctrl = np.full((s - a + 1, 2), np.nan)
+        ctrl[-1] = path_xy[s] + offset_xy
+        out[a:s + 1] = _bend(path_xy[a:s + 1], ctrl, win_tape)
+    else:
+        out[a:s + 1] += offset_xy
+    reached = out[s] - path_xy[s]
+    out[s:e + 1] = path_xy[s:e + 1] + reached
+    b = min(n - 1, e + window)
+    if b - e >= 2:
+        seg = path_xy[e:b + 1][::-1]
+        ctrl = np.full((len(seg), 2), np.nan)
+        ctrl[-1] = path_xy[e] + reached
+        out[e:b + 1] = _bend(seg, ctrl, win_tape)[::-1]
+    else:
+        out[e:b + 1] = path_xy[e:b + 1] + reached
+    return out
+
+
 def interpolate_poses_linear(T_a: np.ndarray, T_b: np.ndarray, n: int) -> np.ndarray:
     """n poses (n,4,4) from T_a to T_b: linear in position, spherical (slerp) in rotation."""
     s = np.linspace(0.0, 1.0, n)
@@ -224,7 +261,9 @@ def project_on_hinge_circle(points: np.ndarray, point: np.ndarray, axis: np.ndar
 
 
 def _bend(points_xy: np.ndarray, control: np.ndarray, tape: TapeConfig) -> np.ndarray:
-    params = {"lam": tape.lam, "lr": tape.lr, "anchor": tape.anchor, "penalty": tape.penalty}
+    params = {"lam": tape.lam, "anchor": tape.anchor, "penalty": tape.penalty}
+    if tape.mode == "authors":
+        params["lr"] = tape.lr
     if tape.iterations is not None:
         params["iterations"] = tape.iterations
     return bend_trajectory(points_xy, control, mode=tape.mode, **params)
@@ -292,6 +331,7 @@ def solve_reference(capture: Capture, cfg: HopsConfig, variant: Variant = "hops"
     t0 = time.perf_counter()
     state = _State(capture.body, {}, {}, {"variant": variant})
 
+    log.info("%s: registration", variant)
     reg = register(capture, cfg.registration)
     state.stats["registration"] = {"estimated": list(reg.estimated),
                                    "camera_time_offset_s": reg.camera_time_offset_s}
@@ -303,6 +343,7 @@ def solve_reference(capture: Capture, cfg: HopsConfig, variant: Variant = "hops"
     head = x[:, capture.role_index("head")]
     control = camera_head_controls(capture, reg, cfg.gate)
     state.stats["head_control_points"] = int(np.isfinite(control[:, 0]).sum())
+    log.info("%s: bending the head path to %d camera positions", variant, state.stats["head_control_points"])
     bent = _bend(head[:, :2], control, cfg.head_tape)
     state.body = apply_xy_correction(state.body, head[:, :2], bent)
     t0 = _timed(state, "head_bending", t0)
@@ -321,7 +362,10 @@ def solve_reference(capture: Capture, cfg: HopsConfig, variant: Variant = "hops"
 
     order = sorted(range(len(capture.contacts)), key=lambda i: capture.contacts[i].start)
     seen: dict[str, int] = {}
-    for i in order:
+    from tqdm import tqdm
+
+    for i in tqdm(order, desc=f"{variant}: interactions", unit="interaction", leave=False,
+                  disable=not sys.stderr.isatty() or len(order) < 3):
         c = capture.contacts[i]
         k = seen.get(c.object, 0)
         seen[c.object] = k + 1
@@ -356,9 +400,8 @@ def _interaction(capture: Capture, state: _State, cfg: HopsConfig, c: ContactInt
     offset = relocate_hands(x[s, hand_idx], pts_w, cfg.relocation.iterations, cfg.relocation.k_nearest,
                             cfg.relocation.xy_only)
     root = state.body.root_translation[:, :2].copy()
-    ctrl = np.full_like(root, np.nan)
-    ctrl[s] = root[s] + offset[:2]
-    bent = _bend(root, ctrl, cfg.relocation.tape)
+    w = int(round(cfg.relocation.window_s / float(np.median(np.diff(capture.body.t)))))
+    bent = spread_offset(root, s, e, offset[:2], w, cfg.relocation.tape)
     state.body = apply_xy_correction(state.body, root, bent)
     if not cfg.relocation.xy_only and abs(offset[2]) > 0:
         tr = state.body.root_translation.copy()
