@@ -46,17 +46,30 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from .capture import read_capture
+    from .pipeline import run_to_folder
     from .sim import DEFAULT_SCENARIO, simulate_to_folder
     from .summary import format_summary, summarize_capture
 
     scenario = args.scenario or DEFAULT_SCENARIO
-    print(f"hops-graph demo: simulating '{scenario}' (seed {args.seed}) into {args.out}/")
-    res = simulate_to_folder(args.out, scenario, args.seed, overwrite=True)
-    cap = read_capture(args.out)  # read back: the folder passes the format's validation
+    out = Path(args.out)
+    cap_dir = out / "capture"
+    print(f"hops-graph demo: simulating '{scenario}' (seed {args.seed}) into {cap_dir}/")
+    res = simulate_to_folder(cap_dir, scenario, args.seed, overwrite=True)
+    cap = read_capture(cap_dir)  # read back: the folder passes the format's validation
     print(format_summary(summarize_capture(cap)))
-    print(f"simulated in {res.truth_s + res.sensors_s:.1f} s; the capture passes validation.")
-    print(f"next: hops-graph validate {args.out}")
+    print(f"simulated in {res.truth_s + res.sensors_s:.1f} s; the capture passes validation.\n")
+    keys = ("head_ate_m", "mpjpe_cm", "e_obj_cm", "contact_gap_cm", "obj_end_pos_cm", "obj_end_rot_deg")
+    print(f"{'solver':8s} " + " ".join(f"{k:>15s}" for k in keys) + f" {'run time s':>11s}")
+    for solver in args.solvers.split(","):
+        r = run_to_folder(cap_dir, solver, out / solver)
+        m = r.metrics["overall"]
+        vals = " ".join(f"{m[k]:15.3f}" if isinstance(m.get(k), (int, float)) else f"{'-':>15s}" for k in keys)
+        print(f"{solver:8s} {vals} {r.runtime_s:11.1f}")
+    print(f"\nresults in {out}/<solver>/ (trajectory.npz, TUM files, config.toml, metrics.json)")
+    print(f"next: hops-graph run {cap_dir} --solver hops --set head_tape.lam=10 --out my-result")
     return 0
 
 
@@ -146,8 +159,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--capture", required=True, help="capture folder with gt/")
     s.set_defaults(func=_cmd_evaluate)
 
-    s = sub.add_parser("demo", help="simulate the default scenario into ./hops-demo and summarize it")
+    s = sub.add_parser("demo", help="simulate the default scenario into ./hops-demo, solve it, compare",
+                       description="Simulate the default scenario into ./hops-demo/capture, validate it, "
+                                   "solve it with every solver and print their measures side by side.")
     s.add_argument("--out", default="hops-demo", help="folder to write (default ./hops-demo)")
+    s.add_argument("--solvers", default="hps,hps-vol,hops", help="comma-separated solvers to run")
     s.add_argument("--scenario", default=None, help="scenario (default drag-chair)")
     s.add_argument("--seed", type=int, default=0)
     s.set_defaults(func=_cmd_demo)

@@ -37,3 +37,11 @@ def test_bad_set_option_is_one_line_error(tmp_path):
 def test_no_command_prints_help():
     r = run()
     assert r.returncode == 2 and "COMMAND" in r.stdout
+
+
+def test_demo_simulates_validates_and_solves(tmp_path):
+    r = run("demo", "--out", str(tmp_path / "demo"), "--solvers", "hps-vol")
+    assert r.returncode == 0, r.stderr
+    assert "passes validation" in r.stdout and "hps-vol" in r.stdout
+    assert (tmp_path / "demo" / "capture" / "meta.json").exists()
+    assert (tmp_path / "demo" / "hps-vol" / "metrics.json").exists()

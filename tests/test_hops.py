@@ -120,3 +120,27 @@ def test_interval_without_anchor_before_is_a_clear_error(drag_chair, tmp_path):
     assert "Traceback" not in r.stderr
     assert "has no object anchor before it" in r.stderr and "interval 0" in r.stderr
     assert not (tmp_path / "res").exists()
+
+
+def test_run_writes_the_result_folder_and_evaluate_agrees(drag_chair, tmp_path):
+    from hops_graph.pipeline import evaluate_folder, run_to_folder
+
+    out = tmp_path / "res"
+    res = run_to_folder(drag_chair, "hps-vol", out, sets=["anchors.eps_m=0.12"])
+    for f in ("trajectory.npz", "head.tum", "root.tum", "object_chair.tum", "config.toml", "stats.json",
+              "metrics.json"):
+        assert (out / f).exists(), f
+    z = np.load(out / "trajectory.npz")
+    n = read_capture(drag_chair).body.n_frames
+    assert z["T_world_head"].shape == (n, 4, 4) and z["object.chair.T_world_object"].shape == (n, 4, 4)
+    assert z["joint_positions"].shape[:2] == (n, 24)
+    assert "eps_m = 0.12" in (out / "config.toml").read_text()
+    tum = np.loadtxt(out / "head.tum")
+    assert tum.shape == (n, 8) and np.allclose(tum[:, 1:4], z["T_world_head"][:, :3, 3], atol=1e-8)
+    before = json.loads((out / "metrics.json").read_text())["overall"]
+    again = evaluate_folder(out, drag_chair)["overall"]
+    for k in ("head_ate_m", "e_obj_cm", "contact_gap_cm", "mpjpe_cm"):
+        assert again[k] == pytest.approx(before[k], rel=1e-6, abs=1e-9)
+    # the saved config reproduces the run
+    res2 = run_to_folder(drag_chair, "hps-vol", tmp_path / "res2", config_file=out / "config.toml")
+    assert res2.metrics["overall"]["e_obj_cm"] == pytest.approx(res.metrics["overall"]["e_obj_cm"], rel=1e-9)
