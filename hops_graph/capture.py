@@ -135,14 +135,9 @@ class ObjectModel:
         if self.faces is None or len(self.faces) == 0:
             idx = rng.choice(len(self.vertices), size=min(n, len(self.vertices)), replace=False)
             return self.vertices[np.sort(idx)]
-        tri = self.vertices[self.faces]
-        area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-        which = rng.choice(len(tri), size=n, p=area / area.sum())
-        u, v = rng.random((2, n))
-        flip = u + v > 1.0
-        u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
-        t = tri[which]
-        return t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
+        from .geometry import sample_triangles
+
+        return sample_triangles(self.vertices[self.faces], n, rng)
 
 
 @dataclass

@@ -89,3 +89,43 @@ def tum_to_pose(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     rows = np.asarray(rows, dtype=np.float64)
     R = Rotation.from_quat(rows[:, 4:8]).as_matrix()
     return rows[:, 0].copy(), make_pose(R, rows[:, 1:4])
+
+
+def interpolate_poses(t: np.ndarray, T: np.ndarray, tq: np.ndarray, outside: str = "nan") -> np.ndarray:
+    """Poses (N,4,4) sampled at times ``t`` resampled at ``tq``: positions linearly, rotations by
+    slerp. Query times outside ``[t[0], t[-1]]`` give NaN poses (``outside="nan"``) or the end
+    poses (``outside="clip"``)."""
+    from scipy.spatial.transform import Slerp
+
+    t = np.asarray(t, np.float64)
+    tq = np.asarray(tq, np.float64)
+    if outside == "clip":
+        tq, inside = np.clip(tq, t[0], t[-1]), np.ones(len(tq), bool)
+    elif outside == "nan":
+        inside = (tq >= t[0]) & (tq <= t[-1])
+    else:
+        raise ValueError(f"outside must be 'nan' or 'clip', got {outside!r}")
+    out = np.full((len(tq), 4, 4), np.nan)
+    if not inside.any():
+        return out
+    q = tq[inside]
+    p = np.column_stack([np.interp(q, t, T[:, i, 3]) for i in range(3)])
+    if len(t) == 1:
+        R = np.broadcast_to(T[0, :3, :3], (len(q), 3, 3))
+    else:
+        R = Slerp(t, Rotation.from_matrix(T[:, :3, :3]))(q).as_matrix()
+    out[inside] = make_pose(R, p)
+    return out
+
+
+def sample_triangles(tri: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` points (n,3) uniformly on triangles (F,3,3), area-weighted, drawn from ``rng``."""
+    if n <= 0:
+        return np.zeros((0, 3))
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    which = rng.choice(len(tri), size=n, p=area / area.sum())
+    u, v = rng.random((2, n))
+    flip = u + v > 1.0
+    u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
+    t = tri[which]
+    return t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])

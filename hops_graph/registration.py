@@ -644,19 +644,9 @@ def _mean_head_camera(T_world_head: np.ndarray, T_world_camera: np.ndarray) -> n
 def interpolate_poses(t_query: np.ndarray, t: np.ndarray, p: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Poses (Q,4,4) at ``t_query`` from samples (t (N,), positions (N,3), rotations (N,3,3)):
     positions linearly, rotations by slerp; NaN outside ``[t[0], t[-1]]``."""
-    tq = np.asarray(t_query, np.float64)
-    out = np.full((len(tq), 4, 4), np.nan)
-    inside = (tq >= t[0]) & (tq <= t[-1])
-    if not inside.any():
-        return out
-    q = tq[inside]
-    pos = np.column_stack([np.interp(q, t, p[:, i]) for i in range(3)])
-    if len(t) == 1:
-        rot = np.repeat(R[:1], len(q), axis=0)
-    else:
-        rot = Slerp(t, Rotation.from_matrix(R))(q).as_matrix()
-    out[inside] = make_pose(rot, pos)
-    return out
+    from .geometry import interpolate_poses as _interp
+
+    return _interp(np.asarray(t, np.float64), make_pose(R, p), t_query, outside="nan")
 
 
 # ----------------------------------------------------------------------------- lever-arm sync

@@ -24,7 +24,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from ..capture import ObjectModel
-from ..geometry import make_pose, rot_z, transform_points
+from ..geometry import sample_triangles, make_pose, rot_z, transform_points
 
 log = logging.getLogger(__name__)
 
@@ -161,16 +161,7 @@ def default_flat() -> Room:
 # ----------------------------------------------------------------------------- points
 def _sample_mesh(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> np.ndarray:
     """``n`` area-weighted uniform samples on a mesh, drawn from ``rng``."""
-    if n <= 0:
-        return np.zeros((0, 3))
-    tri = mesh.triangles
-    area = mesh.area_faces
-    which = rng.choice(len(tri), size=n, p=area / area.sum())
-    u, v = rng.random((2, n))
-    flip = u + v > 1.0
-    u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
-    t = tri[which]
-    return t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
+    return sample_triangles(np.asarray(mesh.triangles), n, rng)
 
 
 def room_points(room: Room, spacing_m: float, rng: np.random.Generator) -> np.ndarray:

@@ -28,6 +28,8 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
+
+from ..geometry import interpolate_poses as geometry_interpolate
 from scipy.signal import lfilter
 from scipy.spatial.transform import Rotation, Slerp
 
@@ -102,13 +104,7 @@ def smooth_noise(rng: np.random.Generator, n: int, dt: float, sigma: float, tau:
 def interpolate_poses(t: np.ndarray, T: np.ndarray, tq: np.ndarray) -> np.ndarray:
     """Poses (N,4,4) at times ``t`` resampled at ``tq`` (inside [t[0], t[-1]]): positions linearly,
     rotations by slerp."""
-    tq = np.clip(np.asarray(tq, np.float64), t[0], t[-1])
-    p = np.column_stack([np.interp(tq, t, T[:, i, 3]) for i in range(3)])
-    if len(t) == 1:
-        R = np.broadcast_to(T[0, :3, :3], (len(tq), 3, 3))
-    else:
-        R = Slerp(t, Rotation.from_matrix(T[:, :3, :3]))(tq).as_matrix()
-    return make_pose(R, p)
+    return geometry_interpolate(t, T, tq, outside="clip")
 
 
 def _random_unit(rng: np.random.Generator, n: int) -> np.ndarray:
