@@ -102,6 +102,33 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    solvers = tuple(x for x in args.solvers.split(",") if x)
+    if args.what == "scaling":
+        from .bench.scaling import run_scaling
+
+        frames = tuple(int(x) for x in args.frames.split(","))
+        run_scaling(args.out, solvers=solvers, frames=frames, repeats=args.repeats)
+        print(f"wrote {Path(args.out) / 'scaling.md'} and scaling.png")
+        return 0
+    from .bench.outputs import plot_bench
+    from .bench.runner import run_bench
+
+    res = run_bench(args.suite, args.out, solvers=solvers, jobs=args.jobs, cache_dir=args.cache,
+                    sets=tuple(args.set), command="hops-graph " + " ".join(sys.argv[1:]))
+    if not args.no_plots:
+        plot_bench(res, args.cache)
+    if not args.no_drift:
+        from .bench.drift import run_drift_cases
+
+        run_drift_cases(Path(args.out) / "drift")
+    failed = len(res.failures())
+    print(f"{len(res.records)} runs ({failed} failed, see the summary); wrote {res.summary_path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -158,6 +185,27 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("result", help="result folder")
     s.add_argument("--capture", required=True, help="capture folder with gt/")
     s.set_defaults(func=_cmd_evaluate)
+
+    s = sub.add_parser("bench", help="every solver on a suite of captures: tables, plots, drift cases; or scaling",
+                       description="hops-graph bench [--suite quick|standard|tiny] --out DIR: every solver on "
+                                   "every capture of the suite (simulated once into a cache), results.csv/json, "
+                                   "summary.md, per-capture plots and the drift-correction cases. "
+                                   "hops-graph bench scaling --out DIR: run time and peak memory against "
+                                   "capture length.")
+    s.add_argument("what", nargs="?", default="suite", choices=("suite", "scaling"),
+                   help="suite (default) or scaling")
+    s.add_argument("--suite", default="quick", help="tiny, quick (default) or standard")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--solvers", default="hps,hps-vol,hops", help="comma-separated solver names")
+    s.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    s.add_argument("--cache", default=None, help="capture cache folder (default OUT/captures)")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="solver config override applied to every solver (repeatable)")
+    s.add_argument("--no-plots", action="store_true", help="skip the per-capture PNG plots")
+    s.add_argument("--no-drift", action="store_true", help="skip the drift-correction cases")
+    s.add_argument("--frames", default="1000,4000,16000,54000", help="scaling: capture lengths (body frames)")
+    s.add_argument("--repeats", type=int, default=3, help="scaling: runs per point (the median is kept)")
+    s.set_defaults(func=_cmd_bench)
 
     s = sub.add_parser("demo", help="simulate the default scenario into ./hops-demo, solve it, compare",
                        description="Simulate the default scenario into ./hops-demo/capture, validate it, "

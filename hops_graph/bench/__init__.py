@@ -1,0 +1,25 @@
+"""The benchmark instrument: named suites of captures, a runner over solvers, and its report.
+
+:func:`~hops_graph.bench.suite.suite` names the captures of a suite (``tiny``, ``quick``,
+``standard``), :func:`~hops_graph.bench.suite.ensure_capture` simulates each once into a cache,
+:func:`~hops_graph.bench.runner.run_bench` solves every capture with every solver through
+:func:`hops_graph.solvers.get_solver` and :func:`hops_graph.pipeline.solve`, and
+:mod:`~hops_graph.bench.report` writes ``results.csv``, ``results.json`` and ``summary.md``.
+Submodules are imported lazily, so ``import hops_graph.bench`` is cheap.
+"""
+from __future__ import annotations
+
+_EXPORTS = {
+    "CaptureSpec": "suite", "suite": "suite", "suite_names": "suite", "ensure_capture": "suite",
+    "run_bench": "runner", "BenchResult": "runner", "RunRecord": "runner",
+    "write_report": "report",
+}
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+    raise AttributeError(f"module 'hops_graph.bench' has no attribute '{name}'")

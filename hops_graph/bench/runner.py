@@ -1,0 +1,328 @@
+"""Run every solver of a benchmark on every capture of a suite, and write the report.
+
+:func:`run_bench` simulates the suite's captures once (:func:`~.suite.ensure_capture`), solves
+each with each solver through :func:`hops_graph.pipeline.solve` (the solver interface, the same
+measures for every solver), writes each result folder under ``out_dir/results/<capture>/<solver>/``
+and then ``results.csv``, ``results.json`` and ``summary.md`` (:mod:`.report`). A solver that raises
+is recorded as failed with its message and the run goes on. With ``jobs > 1`` the (capture,
+solver) pairs run in a pool of spawned processes; the solver registry of the calling process
+(plug-ins and test solvers included) is installed in every worker.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable
+
+from ..errors import ConfigError
+from .suite import CaptureSpec, ensure_capture, suite_with_skips
+
+log = logging.getLogger(__name__)
+
+DEFAULT_SOLVERS: tuple[str, ...] = ("hps", "hps-vol", "hops")
+#: Per-object measures recorded besides every overall measure.
+OBJECT_MEASURES: tuple[str, ...] = ("e_obj_cm", "contact_gap_cm")
+
+
+@dataclass
+class RunRecord:
+    """One solver on one capture.
+
+    ``status`` is ``"ok"`` or ``"failed"`` (then ``message`` says why, ``measures`` is empty);
+    ``measures`` maps a measure name (every key of ``metrics["overall"]``, then
+    ``objects.<name>.e_obj_cm`` / ``.contact_gap_cm``, then ``runtime_s``, ``frames``, ``fps``) to
+    a finite number or None, ``reasons`` says why for each None; ``runtime_s`` is the solver's
+    wall time (s), ``fps`` body frames per second of it; ``result_dir`` the written result folder.
+    """
+
+    solver: str
+    capture: str
+    status: str
+    message: str = ""
+    measures: dict[str, float | None] = field(default_factory=dict)
+    reasons: dict[str, str] = field(default_factory=dict)
+    runtime_s: float | None = None
+    frames: int | None = None
+    fps: float | None = None
+    result_dir: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+@dataclass
+class BenchResult:
+    """A finished benchmark: its records (capture order, then solver order) and the files written."""
+
+    suite: str
+    out_dir: Path
+    solvers: tuple[str, ...]
+    captures: list[CaptureSpec]
+    records: list[RunRecord]
+    skipped: list[str]
+    meta: dict = field(default_factory=dict)
+    csv_path: Path | None = None
+    json_path: Path | None = None
+    summary_path: Path | None = None
+
+    def failures(self) -> list[RunRecord]:
+        return [r for r in self.records if not r.ok]
+
+
+# ----------------------------------------------------------------------------- one run
+def _finite(v) -> float | None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _put(rec: RunRecord, key: str, value, reason: str | None) -> None:
+    v = value if (isinstance(value, int) and not isinstance(value, bool)) else _finite(value)
+    rec.measures[key] = v
+    if v is None:
+        if value is not None and not isinstance(value, bool) and isinstance(value, (int, float)):
+            reason = f"non-finite value {value!r}"
+        rec.reasons[key] = reason or "no value"
+
+
+def _fill_measures(rec: RunRecord, metrics: dict) -> None:
+    reasons = metrics.get("reasons", {}) or {}
+    for k, v in (metrics.get("overall") or {}).items():
+        if v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)):
+            _put(rec, k, v, reasons.get(f"overall.{k}"))
+    for name, o in (metrics.get("objects") or {}).items():
+        for k in OBJECT_MEASURES:
+            if k in o:
+                _put(rec, f"objects.{name}.{k}", o[k], reasons.get(f"objects.{name}.{k}"))
+
+
+def _failure_message(e: BaseException) -> str:
+    msg = str(e).strip() or "(no message)"
+    return f"{type(e).__name__}: {msg}"
+
+
+def solve_one(capture, capture_name: str, solver: str, sets: Iterable[str] = (),
+              result_dir: str | Path | None = None) -> RunRecord:
+    """Solve one capture (a :class:`~hops_graph.capture.Capture` or its folder) with ``solver``.
+
+    Never raises for a fault of the solver, the capture or the config: any exception becomes a
+    ``failed`` record with its message. Writes the result folder ``result_dir`` when given.
+    """
+    from ..capture import Capture, read_capture
+    from ..pipeline import resolve_solver_config, solve
+
+    rec = RunRecord(solver=solver, capture=capture_name, status="failed")
+    t0 = time.perf_counter()
+    try:
+        cap = capture if isinstance(capture, Capture) else read_capture(capture)
+        rec.frames = int(cap.body.n_frames)
+        cfg = resolve_solver_config(solver, None, list(sets))
+        res = solve(cap, solver, cfg)
+        wall = _finite(res.stats.get("wall_time_s")) or (time.perf_counter() - t0)
+        if res.metrics is None:
+            raise ConfigError(f"capture {capture_name} has no gt/: nothing to benchmark against")
+        _fill_measures(rec, res.metrics)
+        rec.runtime_s = wall
+        rec.fps = rec.frames / wall if wall > 0 else None
+        _put(rec, "runtime_s", rec.runtime_s, None)
+        _put(rec, "frames", rec.frames, None)
+        _put(rec, "fps", rec.fps, "the run time is zero")
+        if result_dir is not None:
+            from ..result import write_result
+
+            rec.result_dir = str(write_result(res, result_dir))
+        rec.status = "ok"
+    except Exception as e:  # recorded, and the benchmark goes on
+        log.debug("%s on %s failed", solver, capture_name, exc_info=True)
+        rec.status, rec.message = "failed", _failure_message(e)
+        rec.measures, rec.reasons = {}, {}
+        rec.runtime_s = time.perf_counter() - t0
+    return rec
+
+
+# ----------------------------------------------------------------------------- process pool
+_WORKER_CAPTURE: dict = {}
+
+
+def _init_worker(registry: dict) -> None:
+    """Install the parent's solver registry (a spawned process starts from the built-in one)."""
+    from .. import solvers
+
+    for name, (module, attr) in registry.items():
+        solvers.register(name, module, attr)
+
+
+def _solve_task(folder: str, capture_name: str, solver: str, sets: tuple[str, ...],
+                result_dir: str) -> RunRecord:
+    from ..capture import read_capture
+
+    try:
+        if _WORKER_CAPTURE.get("folder") != folder:  # keep the last capture read: pairs come in order
+            _WORKER_CAPTURE.clear()
+            _WORKER_CAPTURE.update(folder=folder, capture=read_capture(folder))
+        cap = _WORKER_CAPTURE["capture"]
+    except Exception as e:
+        return RunRecord(solver=solver, capture=capture_name, status="failed",
+                         message=f"reading capture {folder}: {_failure_message(e)}")
+    return solve_one(cap, capture_name, solver, sets, result_dir)
+
+
+def _registry() -> dict:
+    from .. import solvers
+
+    # the solver module keeps its registry private; a copy is what a spawned worker needs
+    return dict(getattr(solvers, "_REGISTRY", {}))
+
+
+# ----------------------------------------------------------------------------- progress
+class _Progress:
+    """Logs every finished run; also a tqdm bar when stderr is a terminal."""
+
+    def __init__(self, total: int, label: str):
+        self.total, self.done, self.bar = total, 0, None
+        if sys.stderr.isatty():
+            try:
+                from tqdm import tqdm
+
+                self.bar = tqdm(total=total, desc=label, unit="run", leave=False)
+            except ImportError:  # pragma: no cover - tqdm is a dependency
+                self.bar = None
+
+    def update(self, rec: RunRecord) -> None:
+        self.done += 1
+        if rec.ok:
+            log.info("[%d/%d] %s on %s: ok, %.2f s (%d frames)", self.done, self.total, rec.solver,
+                     rec.capture, rec.runtime_s or 0.0, rec.frames or 0)
+        else:
+            log.warning("[%d/%d] %s on %s: failed: %s", self.done, self.total, rec.solver, rec.capture,
+                        rec.message)
+        if self.bar is not None:
+            self.bar.update(1)
+            self.bar.set_postfix_str(f"{rec.solver} on {rec.capture}: {rec.status}")
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _capture_failed(spec: CaptureSpec, solvers: tuple[str, ...], e: BaseException) -> list[RunRecord]:
+    msg = f"simulating capture {spec.name}: {_failure_message(e)}"
+    log.warning("%s", msg)
+    return [RunRecord(solver=s, capture=spec.name, status="failed", message=msg) for s in solvers]
+
+
+def _run_serial(specs, solvers, cache, results_dir, sets, progress) -> list[RunRecord]:
+    from ..capture import read_capture
+
+    records = []
+    for spec in specs:
+        try:
+            cap = read_capture(ensure_capture(spec, cache))
+        except Exception as e:
+            for rec in _capture_failed(spec, solvers, e):
+                records.append(rec)
+                progress.update(rec)
+            continue
+        for s in solvers:
+            rec = solve_one(cap, spec.name, s, sets, results_dir / spec.name / s)
+            records.append(rec)
+            progress.update(rec)
+    return records
+
+
+def _run_pool(specs, solvers, cache, results_dir, sets, progress, jobs) -> list[RunRecord]:
+    import multiprocessing
+
+    done: dict[tuple[str, str], RunRecord] = {}
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
+                             initargs=(_registry(),)) as pool:
+        pending: dict[Future, tuple] = {pool.submit(ensure_capture, spec, cache): ("sim", spec) for spec in specs}
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                kind, spec, *rest = pending.pop(fut)
+                if kind == "sim":
+                    try:
+                        folder = fut.result()
+                    except Exception as e:
+                        for rec in _capture_failed(spec, solvers, e):
+                            done[(rec.capture, rec.solver)] = rec
+                            progress.update(rec)
+                        continue
+                    for s in solvers:
+                        f = pool.submit(_solve_task, str(folder), spec.name, s, tuple(sets),
+                                        str(results_dir / spec.name / s))
+                        pending[f] = ("solve", spec, s)
+                else:
+                    s = rest[0]
+                    try:
+                        rec = fut.result()
+                    except Exception as e:  # the worker itself died (e.g. out of memory)
+                        rec = RunRecord(solver=s, capture=spec.name, status="failed",
+                                        message=f"worker process: {_failure_message(e)}")
+                    done[(spec.name, s)] = rec
+                    progress.update(rec)
+    return [done[(spec.name, s)] for spec in specs for s in solvers]
+
+
+# ----------------------------------------------------------------------------- entry point
+def run_bench(suite_name: str, out_dir: str | Path, solvers: Iterable[str] = DEFAULT_SOLVERS, jobs: int = 1,
+              cache_dir: str | Path | None = None, sets: Iterable[str] = (), *,
+              command: str | None = None, bvh_dir: str | Path | None = None) -> BenchResult:
+    """Run ``solvers`` on every capture of suite ``suite_name``; write the report into ``out_dir``.
+
+    ``jobs`` worker processes (1: in this process); ``cache_dir`` holds the simulated captures
+    (default ``out_dir/captures``); ``sets`` are solver config overrides (``key=value``) applied
+    to every solver (a key a solver does not know fails that solver's runs); ``command`` the
+    command line to record in the summary (default: this process's ``sys.argv``); ``bvh_dir``
+    where the ``standard`` suite looks for its CMU clips. Returns the :class:`BenchResult`, whose
+    ``summary_path`` names ``summary.md``. Raises :class:`ConfigError` for an unknown suite or
+    solver name or ``jobs < 1``; faults of single runs are recorded, not raised.
+    """
+    from ..solvers import solver_names
+    from .report import write_report
+
+    solvers = tuple(solvers)
+    sets = tuple(sets)
+    if not solvers:
+        raise ConfigError("run_bench: no solver given")
+    unknown = [s for s in solvers if s not in solver_names()]
+    if unknown:
+        raise ConfigError(f"unknown solver(s) {', '.join(map(repr, unknown))} (known: {', '.join(solver_names())})")
+    if not isinstance(jobs, int) or jobs < 1:
+        raise ConfigError(f"run_bench: jobs must be an integer >= 1, got {jobs!r}")
+    specs, skipped = suite_with_skips(suite_name, bvh_dir)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cache = Path(cache_dir) if cache_dir is not None else out / "captures"
+    results_dir = out / "results"
+    log.info("bench %s: %d captures x %d solvers (%s), %d job(s), captures cached in %s", suite_name,
+             len(specs), len(solvers), ", ".join(solvers), jobs, cache)
+    t0 = time.perf_counter()
+    progress = _Progress(len(specs) * len(solvers), f"bench {suite_name}")
+    try:
+        if jobs == 1:
+            records = _run_serial(specs, solvers, cache, results_dir, sets, progress)
+        else:
+            records = _run_pool(specs, solvers, cache, results_dir, sets, progress, jobs)
+    finally:
+        progress.close()
+    wall = time.perf_counter() - t0
+    call = (f"run_bench({suite_name!r}, {str(out_dir)!r}, solvers={solvers!r}, jobs={jobs}, "
+            f"cache_dir={None if cache_dir is None else str(cache_dir)!r}, sets={sets!r})")
+    result = BenchResult(suite=suite_name, out_dir=out, solvers=solvers, captures=specs, records=records,
+                         skipped=skipped, meta={"wall_time_s": wall, "jobs": jobs, "cache_dir": str(cache),
+                                                "sets": list(sets), "call": call})
+    write_report(result, command=command)
+    n_fail = len(result.failures())
+    log.info("bench %s: %d runs, %d failed, %.1f s; summary in %s", suite_name, len(records), n_fail, wall,
+             result.summary_path)
+    return result

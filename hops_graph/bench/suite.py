@@ -1,0 +1,148 @@
+"""Benchmark suites: named lists of captures to simulate, and a cache that simulates each once.
+
+A :class:`CaptureSpec` says how to make one capture (scenario, seed, optional BVH clip that
+drives the body, simulator overrides as ``key=value`` strings, the same dotted keys as
+``hops-graph simulate --set``). :func:`suite` returns the specs of a named suite:
+
+- ``tiny``: ``open-door`` at seed 0, shortened (30 Hz body, short stands and look-back, coarse
+  scene scan): about 650 body frames, a few seconds for all three reference solvers (tests).
+- ``quick``: ``drag-chair``, ``push-table`` and ``open-door`` at seed 0 with the default
+  config (1500-2000 body frames each; well under a minute for hps, hps-vol and hops on 2 cores).
+- ``standard``: every simulator scenario (:data:`hops_graph.sim.SCENARIOS`) at seeds 0, 1 and 2,
+  plus the CMU clips ``81_07.bvh`` (pull a heavy object) and ``35_01.bvh`` (a walk) at seed 0
+  from ``../shared/data/real/cmu_mocap`` beside the project root, each skipped with a logged
+  reason where absent. A BVH-driven capture may hold no object localization (the object never
+  gets 1.5 m from the camera); solvers then fail on it, and the runner records the failure.
+
+:func:`ensure_capture` simulates a spec into ``cache_dir/<spec.name>`` and stores the spec's
+digest there (``.bench-spec.json``); a later call with the same spec reuses the folder, a changed
+spec (or a changed BVH file) simulates again. The digest does not cover the simulator's code: clear
+the cache after changing the simulator.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from ..errors import ConfigError
+
+log = logging.getLogger(__name__)
+
+#: Name of the file in a cached capture folder that holds the digest of its spec.
+SPEC_FILE = ".bench-spec.json"
+
+#: Simulator overrides of the ``tiny`` suite: a short open-door capture (about 650 frames).
+SHORT_OVERRIDES: tuple[str, ...] = (
+    "scenario.rate_hz=30", "scenario.stand_start_s=0.5", "scenario.stand_end_s=0.5",
+    "scenario.look_back_s=1.0", "scenario.scene_point_spacing_m=0.2",
+)
+
+#: CMU clips of the ``standard`` suite (file name, seed).
+STANDARD_BVH: tuple[tuple[str, int], ...] = (("81_07.bvh", 0), ("35_01.bvh", 0))
+
+#: Scenario named for a BVH-driven capture (it only names the capture: the body is the clip's).
+BVH_SCENARIO = "drag-chair"
+
+SUITES: tuple[str, ...] = ("tiny", "quick", "standard")
+
+
+@dataclass(frozen=True)
+class CaptureSpec:
+    """How to simulate one benchmark capture.
+
+    ``name`` names the capture (its cache folder and its rows in the report); ``scenario`` one of
+    :data:`hops_graph.sim.SCENARIOS`; ``seed`` the simulator seed; ``motion_bvh`` a BVH clip that
+    drives the body (absolute path, or None); ``sim_overrides`` simulator config overrides,
+    ``"section.key=value"`` strings applied over :class:`hops_graph.sim.SimConfig` defaults.
+    """
+
+    name: str
+    scenario: str
+    seed: int = 0
+    motion_bvh: str | None = None
+    sim_overrides: tuple[str, ...] = ()
+
+    def sim_config(self):
+        """The resolved :class:`hops_graph.sim.SimConfig` (defaults, then ``sim_overrides``)."""
+        from .. import config as cfgmod
+        from ..sim import SimConfig
+
+        return cfgmod.resolve(SimConfig(), None, list(self.sim_overrides))
+
+    def digest(self) -> str:
+        """SHA-256 of the spec's fields (and of the BVH file's bytes when there is one)."""
+        h = hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode())
+        if self.motion_bvh is not None and Path(self.motion_bvh).is_file():
+            h.update(Path(self.motion_bvh).read_bytes())
+        return h.hexdigest()
+
+
+def project_root() -> Path:
+    """The folder that holds the ``hops_graph`` package (the repository root when installed editable)."""
+    return Path(__file__).resolve().parents[2]
+
+
+def default_bvh_dir() -> Path:
+    """``../shared/data/real/cmu_mocap`` relative to the project root."""
+    return (project_root() / ".." / "shared" / "data" / "real" / "cmu_mocap").resolve()
+
+
+def suite_names() -> tuple[str, ...]:
+    return SUITES
+
+
+def suite_with_skips(name: str, bvh_dir: str | Path | None = None) -> tuple[list[CaptureSpec], list[str]]:
+    """The specs of suite ``name`` and, for each capture left out, one line saying why."""
+    from ..sim import SCENARIOS
+
+    if name == "tiny":
+        return [CaptureSpec("open-door-s0-short", "open-door", 0, None, SHORT_OVERRIDES)], []
+    if name == "quick":
+        return [CaptureSpec(f"{s}-s0", s, 0) for s in ("drag-chair", "push-table", "open-door")], []
+    if name == "standard":
+        specs = [CaptureSpec(f"{s}-s{seed}", s, seed) for s in SCENARIOS for seed in (0, 1, 2)]
+        skipped = []
+        folder = Path(bvh_dir) if bvh_dir is not None else default_bvh_dir()
+        for fname, seed in STANDARD_BVH:
+            path = folder / fname
+            if path.is_file():
+                specs.append(CaptureSpec(f"bvh-{path.stem}-s{seed}", BVH_SCENARIO, seed, str(path)))
+            else:
+                reason = f"{fname}: skipped, the clip is absent ({path} not found)"
+                log.warning("suite standard: %s", reason)
+                skipped.append(reason)
+        return specs, skipped
+    raise ConfigError(f"unknown benchmark suite '{name}' (known: {', '.join(SUITES)})")
+
+
+def suite(name: str, bvh_dir: str | Path | None = None) -> list[CaptureSpec]:
+    """The captures of suite ``name`` (see the module docstring); :class:`ConfigError` if unknown."""
+    return suite_with_skips(name, bvh_dir)[0]
+
+
+def _cached_digest(folder: Path) -> str | None:
+    try:
+        return json.loads((folder / SPEC_FILE).read_text()).get("digest")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def ensure_capture(spec: CaptureSpec, cache_dir: str | Path) -> Path:
+    """The capture folder of ``spec`` under ``cache_dir``, simulated now unless cached with the same spec."""
+    from ..sim import simulate_to_folder
+
+    folder = Path(cache_dir) / spec.name
+    digest = spec.digest()
+    if (folder / "meta.json").exists() and _cached_digest(folder) == digest:
+        log.debug("capture %s: cached in %s", spec.name, folder)
+        return folder
+    log.info("capture %s: simulating %s (seed %d%s) into %s", spec.name, spec.scenario, spec.seed,
+             f", motion {Path(spec.motion_bvh).name}" if spec.motion_bvh else "", folder)
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    simulate_to_folder(folder, spec.scenario, spec.seed, spec.sim_config(), motion_bvh=spec.motion_bvh,
+                       overwrite=True)
+    (folder / SPEC_FILE).write_text(json.dumps({"digest": digest, "spec": asdict(spec)}, indent=2))
+    return folder
