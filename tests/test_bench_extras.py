@@ -140,3 +140,26 @@ def test_notebook_executes_on_fake_bench(tmp_path, monkeypatch):
     assert "<td>hops</td><td>3</td><td>1</td>" in html       # captures, failed
     assert "objects.door" not in html
     assert sum("image/png" in o.get("data", {}) for o in outputs) >= 2     # the bar chart and the plot
+
+
+def test_notebook_executes_on_the_quick_suite(tmp_path, monkeypatch):
+    """The issue's check: the notebook runs on a real `hops-graph bench --suite quick` output."""
+    import nbformat
+    from nbclient import NotebookClient
+
+    from hops_graph.bench.outputs import plot_bench
+    from hops_graph.bench.runner import run_bench
+
+    res = run_bench("quick", tmp_path / "bench")
+    assert not res.failures(), [r.message for r in res.failures()]
+    plot_bench(res)
+    monkeypatch.setenv("HOPS_BENCH_DIR", str(tmp_path / "bench"))
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}).execute()
+    outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
+    assert not [o for o in outputs if o.get("output_type") == "error"]
+    html = "".join(o.get("data", {}).get("text/html", "") for o in outputs)
+    for solver in ("hps", "hps-vol", "hops"):
+        assert f"<td>{solver}</td><td>3</td><td>0</td>" in html
+    assert sum("image/png" in o.get("data", {}) for o in outputs) >= 2
