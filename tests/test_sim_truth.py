@@ -351,3 +351,27 @@ def test_bvh_pull_clip_contact_is_where_the_hands_pull():
     assert tr.extra["object_follows"] == "hands"
     T = tr.objects["crate"].T_world_object
     assert np.linalg.norm(T[-1, :2, 3] - T[0, :2, 3]) > 1.0  # pulled over a metre or more
+
+
+@pytest.mark.parametrize("clip", ["81_07.bvh", "35_01.bvh"])
+def test_bvh_capture_sees_the_crate_before_and_after_the_contact(clip):
+    from hops_graph.sim.sensors import simulate_sensors
+
+    tr = build_truth("drag-chair", 0, motion_bvh=_clip(clip))
+    (c,) = tr.contacts
+    seg = {s["kind"]: s for s in tr.extra["segments"]}
+    # the contact lies inside the clip part, with a walk-in before and a walk-out after it
+    assert seg["walk-in"]["end"] <= c.interval.start and c.interval.end <= seg["walk-out"]["start"]
+    assert seg["walk-in"]["end"] >= 2.0 and seg["walk-out"]["end"] - seg["walk-out"]["start"] >= 2.0
+    # the pose is continuous across the joins (no jumps in any joint's position), the head smooth throughout
+    x, _ = forward_kinematics(tr.parents, tr.offsets, tr.local_rotvec, tr.root_translation)
+    step = np.linalg.norm(np.diff(x, axis=0), axis=2)
+    for k in (int(round(seg["walk-in"]["end"] * 60)), int(round(seg["walk-out"]["start"] * 60))):
+        assert step[k - 5:k + 5].max() < 0.02
+    assert step[:, tr.joint_names.index(tr.roles["head"])].max() < 0.05
+    cap, _ = simulate_sensors(tr, 0)
+    off = cap.gt.calib.camera_time_offset
+    loc = cap.objects["crate"].localizations
+    t_loc = loc.t[loc.valid] + off
+    assert (t_loc < c.interval.start).sum() >= 10 and (t_loc > c.interval.end).sum() >= 10
+    assert (cap.camera.confidence >= 0.5).sum() >= 30

@@ -15,6 +15,16 @@ translated in XY to the place of the living room where its path and the crate's 
 most clearance. Finally both arms are corrected by IK
 (:func:`~hops_graph.sim.motion.correct_arm_ik`, which keeps the recorded elbow swivel) so that
 the wrists sit exactly on the crate's contact points, blending in and out over 0.4 s.
+
+So that the head camera sees the resting crate from afar (>= 1.5 m) before and after the contact,
+the clip gets a walk-in and a walk-out (:func:`walk_in_out`): its playback is time-warped to
+start and end at rest (:func:`warp_times`, slow motion over the first and last ``RAMP_S`` s), and
+the person first stands a few metres back along the head's view of the clip's first frame and
+glides up to the clip's start, and after it backs away against the head's view of its last frame
+and stands looking at the crate. The walks hold the clip's first/last pose and translate the root
+(a gait-free glide: the feet slide, but the pose is continuous with the clip and the root meets it
+at rest); the longest walk distance of ``WALK_DISTANCES_M`` that fits the room is used. The clip
+itself (and so the contact) keeps the clip's own skeleton and motion.
 """
 from __future__ import annotations
 
@@ -30,7 +40,7 @@ from ..capture import ContactInterval
 from ..errors import ConfigError
 from ..geometry import make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix, transform_points, yaw_of
 from ..kinematics import forward_kinematics_matrices
-from .motion import arm_chain, correct_arm_ik, smootherstep
+from .motion import arm_chain, correct_arm_ik, ease, smootherstep
 from .scene import ClearanceMap, crate_spec, default_flat, room_points
 from .truth import ContactTruth, ObjectTruth, Truth
 
@@ -42,10 +52,49 @@ CRATE_DEPTH = 0.5
 HOLD_S = 0.3
 #: Hands blend from the recorded motion onto the contact points over this long, s.
 BLEND_S = 0.4
+#: The clip's playback speeds up from rest / slows down to rest over this long at its ends, s.
+RAMP_S = 1.0
+#: Walk-in and walk-out: the glided distances tried (longest first), m, and their cruise speed, m/s.
+WALK_DISTANCES_M = (3.2, 2.8, 2.4, 2.0, 1.6)
+WALK_SPEED_MPS = 0.9
+#: Standing still before the walk-in, between the clip and the walk-out, and at the very end, s.
+STAND_BEFORE_S, PAUSE_AFTER_S, STAND_END_S = 0.5, 0.4, 1.2
 
 
-def resample_clip(t: np.ndarray, rotvec: np.ndarray, root: np.ndarray, rate_hz: float):
-    """Joint rotations (slerp) and root translation (linear) at ``rate_hz`` from time ``t[0]``."""
+def warp_times(duration: float, rate_hz: float, ramp_s: float = RAMP_S) -> np.ndarray:
+    """Clip times (from 0) to play at each output frame (``rate_hz``) so that playback starts and
+    ends at rest: the playback rate rises from 0 to 1 over the first ``ramp_s`` s (smootherstep)
+    and falls back to 0 over the last ``ramp_s``; each ramp plays ``ramp_s / 2`` s of the clip.
+    The last output frame plays the clip's last frame exactly."""
+    W = float(min(ramp_s, duration))
+    total = duration + W
+    n = int(np.floor(total * rate_hz + 1e-9)) + 1
+    tau = np.arange(n) / rate_hz
+    tau = tau * (total / tau[-1]) if n > 1 else tau  # end exactly at the clip's end
+    up = W * (_ss_integral(tau / W) if W > 0 else np.zeros(n))
+    down = duration - W * (_ss_integral((total - tau) / W) if W > 0 else np.zeros(n))
+    mid = 0.5 * W + (tau - W)
+    return np.clip(np.where(tau < W, up, np.where(tau > total - W, down, mid)), 0.0, duration)
+
+
+def _ss_integral(x: np.ndarray) -> np.ndarray:
+    x = np.clip(np.asarray(x, np.float64), 0.0, 1.0)
+    return x ** 4 * (x * (x - 3.0) + 2.5)
+
+
+def resample_clip(t: np.ndarray, rotvec: np.ndarray, root: np.ndarray, rate_hz: float,
+                  tq: np.ndarray | None = None):
+    """Joint rotations (slerp) and root translation (linear) at ``rate_hz`` from time ``t[0]``
+    (or at the clip times ``tq`` from 0, e.g. :func:`warp_times`; the output clock stays
+    ``k / rate_hz``)."""
+    if tq is not None:
+        tn = np.clip(np.asarray(tq, np.float64) + t[0], t[0], t[-1])
+        J = rotvec.shape[1]
+        out = np.empty((len(tn), J, 3))
+        for j in range(J):
+            out[:, j] = Slerp(t, Rotation.from_rotvec(rotvec[:, j]))(tn).as_rotvec()
+        tr = np.column_stack([np.interp(tn, t, root[:, i]) for i in range(3)])
+        return np.arange(len(tn)) / rate_hz, out, tr
     tn = np.arange(0.0, t[-1] - t[0] + 1e-9, 1.0 / rate_hz) + t[0]
     J = rotvec.shape[1]
     out = np.empty((len(tn), J, 3))
@@ -103,7 +152,7 @@ def _follow(ref_xy: np.ndarray, ref_yaw: np.ndarray, offset: float, k0: int, k1:
     return out
 
 
-def _place(room, root_xy: np.ndarray, outline_xy: np.ndarray, rng: np.random.Generator):
+def _place(room, root_xy: np.ndarray, outline_xy: np.ndarray, rng: np.random.Generator, warn: bool = True):
     """Yaw (rad) and translation (2,) that put the clip where it keeps the most clearance."""
     cm = ClearanceMap(room)
     pts_r = root_xy[:: max(1, len(root_xy) // 150)]
@@ -126,7 +175,7 @@ def _place(room, root_xy: np.ndarray, outline_xy: np.ndarray, rng: np.random.Gen
     top = max(s for s, _, _ in best)
     good = [b for b in best if b[0] >= top - 0.03]
     score, psi, tr = good[int(rng.integers(len(good)))]
-    if score < 0:
+    if score < 0 and warn:
         log.warning("the BVH clip does not fit the room with clearance (short by %.2f m)", -score)
     return psi, tr, score
 
@@ -213,6 +262,49 @@ def _target_reach(x, q, contacts, parents, offsets, il, ir, k0, k1) -> np.ndarra
     return out
 
 
+def _glide(p0: np.ndarray, p1: np.ndarray, speed: float, rate_hz: float) -> np.ndarray:
+    """Planar root positions (n,2) from ``p0`` (included) towards ``p1`` (excluded): an eased
+    straight glide (zero velocity at both ends, ``speed`` m/s at cruise)."""
+    d = float(np.linalg.norm(p1 - p0))
+    ramp = 0.3
+    n = max(2, int(round(d / (speed * (1.0 - ramp)) * rate_hz)))
+    s = ease(np.arange(n) / n, ramp)
+    return p0 + s[:, None] * (p1 - p0)
+
+
+def _horizontal(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    v = np.asarray(v[:2], np.float64)
+    nv = float(np.linalg.norm(v))
+    return v / nv if nv > 1e-6 else np.asarray(fallback, np.float64)
+
+
+def walk_in_out(rv: np.ndarray, root: np.ndarray, u_in: np.ndarray, u_out: np.ndarray, dist_m: float,
+                rate_hz: float) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """The clip with a walk-in before and a walk-out after it: joint rotations (N,J,3), root
+    translation (N,3), and the numbers of frames before and after the clip.
+
+    The walk-in stands ``STAND_BEFORE_S`` at ``dist_m`` behind the clip's first root position
+    (against the unit planar direction ``u_in``) and glides up to it; the walk-out pauses
+    ``PAUSE_AFTER_S``, glides ``dist_m`` along ``u_out`` and stands ``STAND_END_S``. The body
+    holds the clip's first (last) pose throughout, and the root keeps its height: a gait-free
+    translation (the feet slide), whose pose is continuous with the clip by construction and whose
+    root velocity is too, since the glide and the time-warped clip (:func:`warp_times`) both meet
+    at rest."""
+    s0, s1 = root[0, :2], root[-1, :2]
+    p_in = s0 - dist_m * np.asarray(u_in, np.float64)
+    p_out = s1 + dist_m * np.asarray(u_out, np.float64)
+    xy_in = np.concatenate([np.repeat(p_in[None], int(round(STAND_BEFORE_S * rate_hz)), axis=0),
+                            _glide(p_in, s0, WALK_SPEED_MPS, rate_hz)])
+    xy_out = np.concatenate([np.repeat(s1[None], int(round(PAUSE_AFTER_S * rate_hz)), axis=0),
+                             _glide(p_out, s1, WALK_SPEED_MPS, rate_hz)[::-1][:-1],
+                             np.repeat(p_out[None], int(round(STAND_END_S * rate_hz)) + 1, axis=0)])
+    a, b = len(xy_in), len(xy_out)
+    root_in = np.column_stack([xy_in, np.full(a, root[0, 2])])
+    root_out = np.column_stack([xy_out, np.full(b, root[-1, 2])])
+    rv_all = np.concatenate([np.repeat(rv[:1], a, axis=0), rv, np.repeat(rv[-1:], b, axis=0)])
+    return rv_all, np.concatenate([root_in, root, root_out]), a, b
+
+
 def build_bvh_truth(path: str | Path, scenario: str, seed: int, cfg) -> Truth:
     """The truth of a BVH clip with a dragged crate following its hands (see the module docstring).
     ``scenario`` only names the result; the interaction is always a two-handed drag."""
@@ -226,7 +318,7 @@ def build_bvh_truth(path: str | Path, scenario: str, seed: int, cfg) -> Truth:
             rv, root, t_src = rv[1:], root[1:], t_src[1:]
     if t_src[-1] - t_src[0] < 2.0:
         raise ConfigError(f"{path}: the clip is {t_src[-1] - t_src[0]:.2f} s long; at least 2 s are needed")
-    t, rv, root = resample_clip(t_src, rv, root, rate)
+    t, rv, root = resample_clip(t_src, rv, root, rate, warp_times(float(t_src[-1] - t_src[0]), rate))
     n = len(t)
     parents, offsets, names = body.parents, body.offsets, body.joint_names
     roles = dict(motion.roles)
@@ -267,7 +359,15 @@ def build_bvh_truth(path: str | Path, scenario: str, seed: int, cfg) -> Truth:
                           f"points lie up to {reach.max():.2f} arm lengths from the shoulders); set "
                           "ScenarioConfig.bvh_contact_s to a part where the hands are low and in front of the body")
 
-    # placement in the room
+    # walk-in and walk-out: along the head's view at the clip's first frame, towards the clip's
+    # start (so the resting crate comes into view from afar), and backing away from the clip's
+    # last position against the head's view at its last frame (so it stays in view)
+    ih = names.index(roles["head"])
+    fwd0 = _horizontal(Rw[0, 0][:, 0], [1.0, 0.0])
+    u_in = _horizontal(Rw[0, ih][:, 0], fwd0)
+    u_out = -_horizontal(Rw[-1, ih][:, 0], _horizontal(Rw[-1, 0][:, 0], fwd0))
+
+    # placement in the room (with the longest walks that fit)
     rng = np.random.default_rng(seed)
     story_rng, scene_rng = rng.spawn(2)
     room = default_flat()
@@ -276,7 +376,25 @@ def build_bvh_truth(path: str | Path, scenario: str, seed: int, cfg) -> Truth:
     for k in range(k0, k1 + 1, max(1, (k1 - k0) // 30)):
         c, s = np.cos(q[k, 2]), np.sin(q[k, 2])
         ow.append(outline @ np.array([[c, s], [-s, c]]) + q[k, :2])
-    psi, tr, score = _place(room, root[:, :2], np.concatenate(ow), story_rng)
+    ow = np.concatenate(ow)
+    best = None
+    for dist in WALK_DISTANCES_M:
+        ext = walk_in_out(rv, root, u_in, u_out, dist, rate)
+        placed = _place(room, ext[1][:, :2], ow, story_rng, warn=False)
+        if best is None or placed[2] > best[1][2] + 0.1:
+            best = (ext, placed, dist)
+        if placed[2] >= 0.0:
+            best = (ext, placed, dist)
+            break
+    (rv, root, n_in, n_out), (psi, tr, score), walk_m = best
+    if score < 0:
+        log.warning("the BVH clip does not fit the room with clearance (short by %.2f m)", -score)
+    n_clip = n
+    n = len(root)
+    k0, k1 = k0 + n_in, k1 + n_in
+    q = np.concatenate([np.repeat(q[:1], n_in, axis=0), q, np.repeat(q[-1:], n_out, axis=0)])
+    t = np.arange(n) / rate
+    R = rotvec_to_matrix(rv)
     P = rot_z(psi)
     root = root @ P.T
     root[:, :2] += tr
@@ -318,7 +436,10 @@ def build_bvh_truth(path: str | Path, scenario: str, seed: int, cfg) -> Truth:
         "scenario": scenario, "seed": int(seed), "generator": "bvh", "source": str(path),
         "contact_choice": how, "object_follows": mode, "placement_yaw_deg": float(np.rad2deg(psi)),
         "placement_clearance_m": float(score), "max_reach_ratio": reach,
-        "segments": [{"kind": "clip", "start": 0.0, "end": float(t[-1])},
+        "walk_in_out_m": float(walk_m),
+        "segments": [{"kind": "walk-in", "start": 0.0, "end": float(t[n_in])},
+                     {"kind": "clip", "start": float(t[n_in]), "end": float(t[n_in + n_clip - 1])},
+                     {"kind": "walk-out", "start": float(t[n_in + n_clip - 1]), "end": float(t[-1])},
                      {"kind": "contact", "start": float(t[k0]), "end": float(t[k1])}],
         "interactions": [{"object": "crate", "kind": "pull", "hands": "both", "frames": [int(k0), int(k1)],
                           "start": float(t[k0]), "end": float(t[k1])}],
