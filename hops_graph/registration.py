@@ -58,7 +58,6 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
 
 from .capture import CONFIDENCE_GATE, Calibration, Capture
 from .errors import ConfigError, SolverError

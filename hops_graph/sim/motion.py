@@ -308,6 +308,17 @@ def arm_chain(parents: np.ndarray, offsets: np.ndarray, wrist: int,
     return ArmChain(parent, shoulder, elbow, wrist, L1, L2, b1, b2, c1)
 
 
+def _shoulder_angle(L1: float, L2: float, d: np.ndarray):
+    """For a two-bone chain of lengths L1, L2 and shoulder-to-target vectors d (N,3): the distance
+    D, its direction t, D clamped to the reachable range, and the cosine and sine of the angle at
+    the shoulder between t and the upper arm (law of cosines)."""
+    D = np.linalg.norm(d, axis=-1)
+    t = d / np.maximum(D, 1e-12)[:, None]
+    Dc = np.clip(D, abs(L1 - L2) + 1e-6, (L1 + L2) * (1.0 - 1e-9))
+    cos_a = np.clip((L1 ** 2 + Dc ** 2 - L2 ** 2) / (2.0 * L1 * Dc), -1.0, 1.0)
+    return D, t, Dc, cos_a, np.sqrt(1.0 - cos_a ** 2)
+
+
 def two_bone_ik(S: np.ndarray, R_parent: np.ndarray, target: np.ndarray, pole: np.ndarray,
                 chain: ArmChain) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Analytic two-bone IK, vectorized over frames.
@@ -321,12 +332,7 @@ def two_bone_ik(S: np.ndarray, R_parent: np.ndarray, target: np.ndarray, pole: n
     shoulder and the elbow, and D / (L1 + L2) (N,) before clamping.
     """
     L1, L2 = chain.L1, chain.L2
-    d = target - S
-    D = np.linalg.norm(d, axis=-1)
-    t = d / np.maximum(D, 1e-12)[:, None]
-    Dc = np.clip(D, abs(L1 - L2) + 1e-6, (L1 + L2) * (1.0 - 1e-9))
-    cos_a = np.clip((L1 ** 2 + Dc ** 2 - L2 ** 2) / (2.0 * L1 * Dc), -1.0, 1.0)
-    sin_a = np.sqrt(1.0 - cos_a ** 2)
+    D, t, Dc, cos_a, sin_a = _shoulder_angle(L1, L2, target - S)
     n = pole - np.einsum("ni,ni->n", pole, t)[:, None] * t
     bad = np.linalg.norm(n, axis=-1) < 1e-6
     if bad.any():  # pole along the arm: any perpendicular will do
@@ -502,12 +508,7 @@ def correct_arm_ik(S: np.ndarray, R_parent: np.ndarray, R_sh: np.ndarray, R_el: 
     rotations of shoulder and elbow and the reach D / (L1 + L2) (N,).
     """
     L1, L2 = chain.L1, chain.L2
-    d = target - S
-    D = np.linalg.norm(d, axis=-1)
-    t = d / np.maximum(D, 1e-12)[:, None]
-    Dc = np.clip(D, abs(L1 - L2) + 1e-6, (L1 + L2) * (1.0 - 1e-9))
-    cos_a = np.clip((L1 ** 2 + Dc ** 2 - L2 ** 2) / (2.0 * L1 * Dc), -1.0, 1.0)
-    sin_a = np.sqrt(1.0 - cos_a ** 2)
+    D, t, Dc, cos_a, sin_a = _shoulder_angle(L1, L2, target - S)
     pole = elbow - S
     n = pole - np.einsum("ni,ni->n", pole, t)[:, None] * t
     weak = np.linalg.norm(n, axis=-1) < 1e-3 * L1

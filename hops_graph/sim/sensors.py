@@ -31,7 +31,7 @@ import numpy as np
 
 from ..geometry import interpolate_poses as geometry_interpolate
 from scipy.signal import lfilter
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation
 
 from ..capture import (BodyStream, Calibration, CameraStream, Capture, ContactInterval, GroundTruth, Meta,
                        ObjectLocalizations, SceneObject)
