@@ -26,6 +26,7 @@ def chain(n: int, seed: int = 0):
     prior = gtsam.noiseModel.Isotropic.Sigma(3, 0.05)
     v = gtsam.Values()
     T = gtsam.Pose3()
+    step = gtsam.Pose3(gtsam.Rot3.Rz(0.01), gtsam.Point3(0.02, 0, 0))
     for i in range(n):
         target = T.translation() + rng.normal(scale=0.05, size=3)
 
@@ -39,7 +40,6 @@ def chain(n: int, seed: int = 0):
         v.insert(i, T.retract(rng.normal(scale=0.02, size=6)))
         if i:
             g.add(gtsam.BetweenFactorPose3(i - 1, i, step, between))
-        step = gtsam.Pose3(gtsam.Rot3.Rz(0.01), gtsam.Point3(0.02, 0, 0))
         T = T.compose(step)
     return g, v
 
