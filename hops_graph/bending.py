@@ -249,8 +249,22 @@ def spread_stats(curvature_change: np.ndarray) -> SpreadStats:
     return SpreadStats(float(a.max() / s), float(s * s / np.dot(a, a)), s)
 
 
+class _LossHistory:
+    """Loss at the start and at the end of a bending run, from its ``loss_history``."""
+
+    loss_history: np.ndarray
+
+    @property
+    def initial_loss(self) -> float:
+        return float(self.loss_history[0])
+
+    @property
+    def final_loss(self) -> float:
+        return float(self.loss_history[-1])
+
+
 @dataclass(frozen=True)
-class BendResult:
+class BendResult(_LossHistory):
     """Outcome of F_tr.
 
     ``path`` (N,2) m: the bent path. ``curvature_change`` (M,) rad: ``k - k0`` (M = N for the
@@ -270,14 +284,6 @@ class BendResult:
     config: TapeConfig
     control_distance: np.ndarray
     message: str = ""
-
-    @property
-    def initial_loss(self) -> float:
-        return float(self.loss_history[0])
-
-    @property
-    def final_loss(self) -> float:
-        return float(self.loss_history[-1])
 
     @property
     def spread(self) -> SpreadStats:
@@ -762,7 +768,7 @@ _POSE_PARAMS = tuple(PoseBendConfig.__dataclass_fields__)
 
 
 @dataclass(frozen=True)
-class PoseBendResult:
+class PoseBendResult(_LossHistory):
     """Outcome of F_theta: the new ``local_rotvec`` (N,J,3) and ``root_translation`` (N,3); the
     optimised frames ``window = (start, stop)`` (stop exclusive); ``loss_history`` (authors: before
     each step and after the last; converged: the exact energy at the start and after each
@@ -778,14 +784,6 @@ class PoseBendResult:
     config: PoseBendConfig
     control_distance: np.ndarray
     message: str = ""
-
-    @property
-    def initial_loss(self) -> float:
-        return float(self.loss_history[0])
-
-    @property
-    def final_loss(self) -> float:
-        return float(self.loss_history[-1])
 
 
 def _left_jacobian(phi: np.ndarray) -> np.ndarray:
