@@ -1,7 +1,16 @@
-"""The GTSAM factor library of hops-graph: one module per factor family.
+"""Factor families of the factor-graph solver (``hops_graph.graph``), one module per family.
 
-Each module holds a pure residual with its analytic Jacobians and a ``make_*`` builder that
-returns a ``gtsam.CustomFactor`` (or a stock C++ factor where the residual allows). The families
-(IMU relative motion, camera prior, tape curvature, contact, hinge, floor, static, object anchor)
-arrive with the factor-graph solver; GTSAM keys come from :mod:`factors.keys`.
+- :mod:`factors.imu`: IMU relative motion between root keyframes (noise grows with the step),
+  and the tie of the root to the X^WZ variable;
+- :mod:`factors.link`: root-head link from the IMU's forward kinematics;
+- :mod:`factors.camera`: camera prior on the head composed with X^IC and the time offset;
+- :mod:`factors.curvature`: tape-like curvature preservation of the XY path;
+- :mod:`factors.contact`: hand at a point fixed in the object frame during a contact;
+- :mod:`factors.hinge`, :mod:`factors.floor`: the object's physical constraints;
+- :mod:`factors.objects`: anchors from the object's localizations, static rest spans;
+- :mod:`factors.hand`: bounded, smooth hand offsets (the arm correction).
+
+Custom factors are pure residual functions (``*_residual``, analytic Jacobians in GTSAM's local
+coordinates, see :mod:`factors._lie`) wrapped as ``gtsam.CustomFactor``; where GTSAM has the
+residual in C++ (between and prior factors) the family builds that factor instead.
 """
