@@ -32,6 +32,8 @@ _REGISTRY: dict[str, tuple[str, str]] = {
     "hops": ("hops_graph.hops", "HOPS_SOLVER"),
     "hps": ("hops_graph.hops", "HPS_SOLVER"),
     "hps-vol": ("hops_graph.hops", "HPS_VOL_SOLVER"),
+    "graph": ("hops_graph.graph", "GRAPH_SOLVER"),
+    "graph-window": ("hops_graph.graph_window", "WINDOW_SOLVER"),
 }
 
 

@@ -1,0 +1,167 @@
+"""Typed configuration of the factor-graph solvers (``graph`` and ``graph-window``).
+
+Every sigma is a standard deviation with its unit in the field name (``_m`` metres, ``_deg``
+degrees, ``_s`` seconds, ``_per_sqrt_s`` a random walk's rate: the sigma after one second; over a
+step of dt seconds it is ``rate * sqrt(dt)``). Robust kernel widths are in sigmas of the whitened
+residual. Override with ``--config FILE`` (TOML, same nesting) and ``--set section.key=value``;
+the resolved values are saved with every result (``config.toml``).
+
+The defaults describe the sensors physically (an IMU suit, a localizing head camera), not the
+simulator: rates are an IMU suit's drift, the camera sigmas a visual localization's accuracy, and
+the robust kernels leave metre-sized wrong localizations no pull.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from .anchors import AnchorConfig
+from .lm import LMConfig
+from .registration import RegistrationConfig
+
+Kernel = Literal["none", "huber", "cauchy"]
+
+
+@dataclass(frozen=True)
+class ImuConfig:
+    """IMU relative motion between consecutive root keyframes (``factors.imu``): per component
+    ``sigma = floor + rate * sqrt(dt)``. Root frame: x/y rotation is tilt, z heading; x/y
+    translation horizontal, z vertical."""
+
+    heading_deg_per_sqrt_s: float = 0.3
+    tilt_deg_per_sqrt_s: float = 0.2
+    horizontal_m_per_sqrt_s: float = 0.02
+    vertical_m_per_sqrt_s: float = 0.01
+    floor_deg: float = 0.05
+    floor_m: float = 0.002
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """X^WZ as a variable (initialized from the registration). ``prior_*``: how far the graph may
+    move it from the registration; ``tie_*``: how far the drifting IMU root may be from
+    ``X^WZ T_Z`` (tight in tilt and height, free in heading and horizontal position), one tie
+    every ``tie_every_s`` seconds."""
+
+    prior_tilt_deg: float = 1.0
+    prior_heading_deg: float = 10.0
+    prior_horizontal_m: float = 2.0
+    prior_vertical_m: float = 0.1
+    tie_every_s: float = 1.0
+    tie_tilt_deg: float = 3.0
+    tie_heading_deg: float = 180.0
+    tie_horizontal_m: float = 100.0
+    tie_vertical_m: float = 0.1
+
+
+@dataclass(frozen=True)
+class LinkConfig:
+    """Root-head link from the IMU's forward kinematics (``factors.link``)."""
+
+    rot_deg: float = 1.5
+    pos_m: float = 0.015
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """Camera priors on the head (``factors.camera``).
+
+    ``gate``: localizations with confidence >= gate become factors, [0, 1]; ``rot_deg``,
+    ``pos_m``: sigma per axis of a localization at confidence 1 (divided by the confidence when
+    ``scale_with_confidence``); ``kernel`` and ``kernel_width``: the robust kernel (in sigmas);
+    ``warm_start``: solve with Huber first when the kernel is Cauchy (Cauchy is not convex and
+    wants a start near the answer); ``head_camera_rot_deg``, ``head_camera_pos_m``: prior on X^IC
+    around the registration's value; ``time_offset_s``: prior sigma of the camera-IMU time offset
+    around the registration's value (0 keeps it fixed); ``max_per_keyframe``: use at most this
+    many localizations per keyframe (0 = all)."""
+
+    gate: float = 0.5
+    rot_deg: float = 1.5
+    pos_m: float = 0.05
+    scale_with_confidence: bool = True
+    kernel: Kernel = "cauchy"
+    kernel_width: float = 2.0
+    warm_start: bool = True
+    head_camera_rot_deg: float = 5.0
+    head_camera_pos_m: float = 0.1
+    time_offset_s: float = 0.5
+    max_per_keyframe: int = 0
+
+
+@dataclass(frozen=True)
+class CurvatureConfig:
+    """Tape-like curvature preservation of the XY root path over three consecutive keyframes
+    (``factors.curvature``): sigma of the second difference, m. ``enabled`` false drops it."""
+
+    enabled: bool = True
+    sigma_m: float = 0.005
+
+
+@dataclass(frozen=True)
+class ContactConfig:
+    """Contacts and the arm correction (``factors.contact``, ``factors.hand``).
+
+    ``sigma_m``: how far a contacting hand may be from its contact point; ``hand_bound_m``: sigma
+    of the hand offset (the arm correction's size); ``hand_smooth_m``: sigma of its change per
+    keyframe; ``blend_s``: outside a contact the correction fades out over this long."""
+
+    sigma_m: float = 0.01
+    hand_bound_m: float = 0.05
+    hand_smooth_m: float = 0.01
+    blend_s: float = 0.3
+
+
+@dataclass(frozen=True)
+class ObjectConfig:
+    """Objects (``factors.objects``, ``factors.hinge``, ``factors.floor``).
+
+    ``anchor_mode``: ``robust`` (every gated localization of a rest span is a robust prior) or
+    ``cluster`` (DBSCAN first, the cluster mean one prior with sigmas / sqrt(cluster size));
+    ``anchors``: gate, DBSCAN and margin settings (also used to initialize); ``anchor_rot_deg``,
+    ``anchor_pos_m``: sigma per localization; ``anchor_kernel``, ``anchor_kernel_width``;
+    ``step_rot_deg``, ``step_pos_m``: sigma of the object's motion per keyframe during a contact
+    (weak smoothing); ``hinge_sigma_m``: hinge point and axis residual sigma (m, and unitless for
+    the axis); ``floor_sigma_m``: floor residual sigma (height m, up-vector unitless)."""
+
+    anchor_mode: Literal["robust", "cluster"] = "robust"
+    anchors: AnchorConfig = field(default_factory=AnchorConfig)
+    anchor_rot_deg: float = 3.0
+    anchor_pos_m: float = 0.05
+    anchor_kernel: Kernel = "cauchy"
+    anchor_kernel_width: float = 2.0
+    step_rot_deg: float = 15.0
+    step_pos_m: float = 0.2
+    hinge_sigma_m: float = 0.002
+    floor_sigma_m: float = 0.002
+
+
+@dataclass(frozen=True)
+class WindowConfig:
+    """``graph-window``: ``lag_s`` seconds of keyframes stay in the fixed-lag smoother; a frame's
+    estimate is emitted once it leaves the window. ``relinearize_threshold``: ISAM2's (tangent
+    units), ``relinearize_skip``: relinearize every this many updates."""
+
+    lag_s: float = 8.0
+    relinearize_threshold: float = 0.01
+    relinearize_skip: int = 1
+
+
+@dataclass(frozen=True)
+class GraphConfig:
+    """Every setting of the factor-graph solvers. ``keyframe_hz``: keyframes per second (the
+    result is reported at every body frame); ``covariance``: compute the marginal covariance of
+    every object pose (``result.object_covariance``)."""
+
+    registration: RegistrationConfig = field(default_factory=RegistrationConfig)
+    keyframe_hz: float = 10.0
+    imu: ImuConfig = field(default_factory=ImuConfig)
+    world: WorldConfig = field(default_factory=WorldConfig)
+    link: LinkConfig = field(default_factory=LinkConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    curvature: CurvatureConfig = field(default_factory=CurvatureConfig)
+    contact: ContactConfig = field(default_factory=ContactConfig)
+    objects: ObjectConfig = field(default_factory=ObjectConfig)
+    lm: LMConfig = field(default_factory=lambda: LMConfig(max_iterations=50))
+    window: WindowConfig = field(default_factory=WindowConfig)
+    covariance: bool = False
+    seed: int = 0
