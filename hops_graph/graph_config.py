@@ -39,19 +39,23 @@ class ImuConfig:
 @dataclass(frozen=True)
 class WorldConfig:
     """X^WZ as a variable (initialized from the registration). ``prior_*``: how far the graph may
-    move it from the registration; ``tie_*``: how far the drifting IMU root may be from
+    move it from the registration (tight in tilt: both frames are gravity-aligned by definition, so
+    X^WZ is a yaw and a shift, and a tilt of 1 degree would lift points 3 m away by 5 cm; tight in
+    height: both frames have the floor at z = 0, the IMU
+    suit from its feet and the scene by the format's convention, so a camera mounted above the
+    head joint must show up in X^IC, not as a lifted body); ``tie_*``: how far the drifting IMU root may be from
     ``X^WZ T_Z`` (tight in tilt and height, free in heading and horizontal position), one tie
     every ``tie_every_s`` seconds."""
 
-    prior_tilt_deg: float = 1.0
+    prior_tilt_deg: float = 0.05
     prior_heading_deg: float = 10.0
     prior_horizontal_m: float = 2.0
-    prior_vertical_m: float = 0.1
+    prior_vertical_m: float = 0.01
     tie_every_s: float = 1.0
     tie_tilt_deg: float = 3.0
     tie_heading_deg: float = 180.0
     tie_horizontal_m: float = 100.0
-    tie_vertical_m: float = 0.1
+    tie_vertical_m: float = 0.05
 
 
 @dataclass(frozen=True)
