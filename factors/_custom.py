@@ -1,8 +1,9 @@
 """Wrap a pure residual function as a ``gtsam.CustomFactor``.
 
-``residual(*variables) -> (r, [J_1, ..., J_k])`` receives the factor's variables (Pose3 objects
-or numpy vectors, in key order) and returns the residual and one Jacobian per key in local
-coordinates. GTSAM 4.3 crashes if any ``H[i]`` is left unset, so every one is filled.
+``residual(*variables, jac=True) -> (r, [J_1, ..., J_k])`` receives the factor's variables
+(Pose3 objects or numpy vectors, in key order) and returns the residual and one Jacobian per key
+in local coordinates (it may return None for the Jacobians when called with ``jac=False``, as
+GTSAM does for an error evaluation). GTSAM 4.3 crashes if any ``H[i]`` is left unset, so every one is filled.
 """
 from __future__ import annotations
 
@@ -27,7 +28,7 @@ def custom_factor(noise, keys: Sequence[int], kinds: Sequence[str], residual: Ca
 
     def error(this, values, H):
         args = [read(values, k, kind) for k, kind in zip(keys, kinds)]
-        r, J = residual(*args)
+        r, J = residual(*args, jac=H is not None)
         if H is not None:
             for i, Ji in enumerate(J):
                 H[i] = np.asarray(Ji, np.float64)

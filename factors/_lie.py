@@ -11,7 +11,8 @@ import numpy as np
 
 def skew(w: np.ndarray) -> np.ndarray:
     """[w]x, so that ``skew(a) @ b == cross(a, b)``."""
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    x, y, z = float(w[0]), float(w[1]), float(w[2])
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def so3_log(R: np.ndarray) -> np.ndarray:
@@ -40,11 +41,17 @@ def so3_exp(w: np.ndarray) -> np.ndarray:
 
 def so3_jr_inv(phi: np.ndarray) -> np.ndarray:
     """Inverse right Jacobian of SO(3) at phi: ``Log(Exp(phi) Exp(d)) ~ phi + jr_inv(phi) d``."""
-    th = float(np.linalg.norm(phi))
-    K = skew(phi)
-    if th < 1e-6:
-        return np.eye(3) + 0.5 * K + K @ K / 12.0
-    return np.eye(3) + 0.5 * K + (1.0 / th ** 2 - (1.0 + np.cos(th)) / (2.0 * th * np.sin(th))) * K @ K
+    x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
+    th2 = x * x + y * y + z * z
+    if th2 < 1e-12:
+        c = 1.0 / 12.0
+    else:
+        th = th2 ** 0.5
+        c = 1.0 / th2 - (1.0 + np.cos(th)) / (2.0 * th * np.sin(th))
+    # I + K/2 + c K^2, K = [phi]x, K^2 = phi phi^T - th2 I
+    return np.array([[1.0 + c * (x * x - th2), -0.5 * z + c * x * y, 0.5 * y + c * x * z],
+                     [0.5 * z + c * x * y, 1.0 + c * (y * y - th2), -0.5 * x + c * y * z],
+                     [-0.5 * y + c * x * z, 0.5 * x + c * y * z, 1.0 + c * (z * z - th2)]])
 
 
 def yaw_and_gradient(R: np.ndarray) -> tuple[float, np.ndarray]:

@@ -18,37 +18,39 @@ from __future__ import annotations
 import numpy as np
 
 from ._custom import custom_factor
-from ._lie import skew, so3_jr_inv, so3_log
+from ._lie import skew, so3_jr_inv
 
 
-def camera_residual(H, C, tau: np.ndarray, Z, D0, xi: np.ndarray, tau0: float):
-    """Residual (6,) and Jacobians w.r.t. H (6x6), C (6x6), tau (6x1). H, C, Z, D0: gtsam.Pose3."""
+def camera_residual(H, C, tau: np.ndarray, Z, D0, xi: np.ndarray, tau0: float, jac: bool = True):
+    """Residual (6,) and Jacobians w.r.t. H (6x6), C (6x6), tau (6x1) (None when ``jac`` is
+    false). H, C, Z, D0: gtsam.Pose3; ``xi`` (6,) the twist, ``tau0`` the offset of D0, s."""
     import gtsam
 
     s = float(tau[0]) - tau0
-    D = D0.compose(gtsam.Pose3.Expmap(xi * s))
-    cam = H.compose(D).compose(C)
-    R_H, p_H = H.rotation().matrix(), np.asarray(H.translation())
-    R_D, p_D = D.rotation().matrix(), np.asarray(D.translation())
-    R_C, p_C = C.rotation().matrix(), np.asarray(C.translation())
-    R_Z, p_Z = Z.rotation().matrix(), np.asarray(Z.translation())
-    R_cam, p_cam = cam.rotation().matrix(), np.asarray(cam.translation())
-    phi = so3_log(R_Z.T @ R_cam)
-    r = np.concatenate([phi, R_Z.T @ (p_cam - p_Z)])
+    D = D0.compose(gtsam.Pose3.Expmap(xi * s)) if s != 0.0 else D0
+    DC = D.compose(C)
+    E = Z.between(H.compose(DC))          # Z^-1 cam: (R_Z^T R_cam, R_Z^T (p_cam - p_Z))
+    RE = E.rotation()
+    phi = gtsam.Rot3.Logmap(RE)
+    r = np.concatenate([phi, E.translation()])
+    if not jac:
+        return r, None
     Jinv = so3_jr_inv(phi)
-    RZc = R_Z.T @ R_cam
-    q = R_D @ p_C + p_D
+    R_E = RE.matrix()
+    R_ZH = Z.rotation().matrix().T @ H.rotation().matrix()
+    q = DC.translation()
     J_H = np.zeros((6, 6))
-    J_H[:3, :3] = Jinv @ (R_D @ R_C).T
-    J_H[3:, :3] = -R_Z.T @ R_H @ skew(q)
-    J_H[3:, 3:] = R_Z.T @ R_H
+    J_H[:3, :3] = Jinv @ DC.rotation().matrix().T
+    J_H[3:, :3] = -R_ZH @ skew(q)
+    J_H[3:, 3:] = R_ZH
     J_C = np.zeros((6, 6))
     J_C[:3, :3] = Jinv
-    J_C[3:, 3:] = RZc
+    J_C[3:, 3:] = R_E
+    R_C = C.rotation().matrix()
+    p_C = C.translation()
     w, v = xi[:3], xi[3:]
-    eta_w = R_C.T @ w
-    eta_v = R_C.T @ (v + np.cross(w, p_C))
-    J_t = np.concatenate([Jinv @ eta_w, RZc @ eta_v]).reshape(6, 1)
+    wxp = np.array([w[1] * p_C[2] - w[2] * p_C[1], w[2] * p_C[0] - w[0] * p_C[2], w[0] * p_C[1] - w[1] * p_C[0]])
+    J_t = np.concatenate([Jinv @ (w @ R_C), R_E @ ((v + wxp) @ R_C)]).reshape(6, 1)
     return r, [J_H, J_C, J_t]
 
 
@@ -61,7 +63,7 @@ def camera_factor(key_head: int, key_head_camera: int, key_offset: int, T_world_
     xi = np.asarray(xi, np.float64).copy()
     tau0 = float(tau0)
 
-    def residual(H, C, tau):
-        return camera_residual(H, C, tau, Z, D0p, xi, tau0)
+    def residual(H, C, tau, jac=True):
+        return camera_residual(H, C, tau, Z, D0p, xi, tau0, jac)
 
     return custom_factor(noise, [key_head, key_head_camera, key_offset], ("pose", "pose", "vector"), residual)

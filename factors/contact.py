@@ -30,7 +30,7 @@ def contact_residual(R, O, c: np.ndarray, d: np.ndarray, h: np.ndarray):
 def contact_factor(key_root: int, key_object: int, key_point: int, key_offset: int, hand_in_root: np.ndarray, noise):
     h = np.asarray(hand_in_root, np.float64).copy()
 
-    def residual(R, O, c, d):
+    def residual(R, O, c, d, jac=True):
         return contact_residual(R, O, c, d, h)
 
     return custom_factor(noise, [key_root, key_object, key_point, key_offset], ("pose", "pose", "point", "point"),

@@ -45,7 +45,7 @@ def curvature_factor(k0: int, k1: int, k2: int, p_imu: np.ndarray, psi1_imu: flo
     a_imu = (p[2] - 2.0 * p[1] + p[0])[:2].copy()
     psi = float(psi1_imu)
 
-    def residual(P0, P1, P2):
+    def residual(P0, P1, P2, jac=True):
         return curvature_residual(P0, P1, P2, a_imu, psi)
 
     return custom_factor(noise, [k0, k1, k2], ("pose", "pose", "pose"), residual)

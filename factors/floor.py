@@ -17,7 +17,7 @@ from ._lie import skew
 _EZ = np.array([0.0, 0.0, 1.0])
 
 
-def floor_residual(S, O):
+def floor_residual(S, O, jac=True):
     R_S, p_S = S.rotation().matrix(), np.asarray(S.translation())
     R_O, p_O = O.rotation().matrix(), np.asarray(O.translation())
     g_S, g_O = R_S.T @ _EZ, R_O.T @ _EZ

@@ -38,7 +38,7 @@ def hinge_factor(key_rest: int, key_object: int, point: np.ndarray, axis: np.nda
     a = np.asarray(axis, np.float64)
     a = a / np.linalg.norm(a)
 
-    def residual(S, O):
+    def residual(S, O, jac=True):
         return hinge_residual(S, O, p_h, a)
 
     return custom_factor(noise, [key_rest, key_object], ("pose", "pose"), residual)

@@ -225,14 +225,10 @@ def object_covariances(p: Problem, graph, values) -> dict[str, np.ndarray]:
 
 def camera_inlier_share(factors, values, width: float) -> float | None:
     """Share of camera factors whose whitened residual norm is within the kernel width."""
-    cams = [f.factor for f in factors if f.family == "camera"]
+    cams = [f for f in factors if f.family == "camera" and f.sigmas is not None]
     if not cams:
         return None
-    inl = 0
-    for f in cams:
-        r = f.unwhitenedError(values)
-        wr = f.noiseModel().whiten(r) if hasattr(f.noiseModel(), "whiten") else r
-        inl += float(np.linalg.norm(wr)) <= width
+    inl = sum(float(np.linalg.norm(f.factor.unwhitenedError(values) / f.sigmas)) <= width for f in cams)
     return inl / len(cams)
 
 

@@ -57,9 +57,12 @@ class Variable:
 
 @dataclass
 class Factor:
+    """``sigmas``: the base sigmas of a robust factor (to tell inliers from outliers)."""
+
     family: str
     factor: object
     time: float
+    sigmas: np.ndarray | None = None
 
 
 @dataclass
@@ -416,7 +419,7 @@ def camera_factors(p: Problem, tau0: float, kernel: str) -> list[Factor]:
         noise = robust(diagonal(base * scale), kernel, cc.kernel_width)
         out.append(Factor("camera", f_camera.camera_factor(int(p.head_keys[k[m]]), p.key_head_camera, p.key_offset,
                                                             cam.T_world_camera[j], D0[m], xi[m], tau0, noise),
-                          float(p.kt[k[m]])))
+                          float(p.kt[k[m]]), base * scale))
     return out
 
 
