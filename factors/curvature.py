@@ -15,26 +15,29 @@ from __future__ import annotations
 import numpy as np
 
 from ._custom import custom_factor
-from ._lie import rot2, yaw_and_gradient
+from ._lie import yaw_and_gradient
 
 
-def curvature_residual(P0, P1, P2, a_imu: np.ndarray, psi_imu: float):
-    R0, R1, R2 = P0.rotation().matrix(), P1.rotation().matrix(), P2.rotation().matrix()
-    p0, p1, p2 = np.asarray(P0.translation()), np.asarray(P1.translation()), np.asarray(P2.translation())
+def curvature_residual(P0, P1, P2, a_imu: np.ndarray, psi_imu: float, jac: bool = True):
+    p0, p1, p2 = P0.translation(), P1.translation(), P2.translation()
+    R1 = P1.rotation().matrix()
     a = (p2 - 2.0 * p1 + p0)[:2]
-    psi1, g1 = yaw_and_gradient(R1)
+    psi1 = float(np.arctan2(R1[1, 0], R1[0, 0]))
     d = psi1 - psi_imu
-    Q = rot2(d)
     c, s = np.cos(d), np.sin(d)
-    dQ = np.array([[-s, -c], [c, -s]])
-    r = a - Q @ a_imu
+    ax, ay = float(a_imu[0]), float(a_imu[1])
+    r = np.array([a[0] - (c * ax - s * ay), a[1] - (s * ax + c * ay)])
+    if not jac:
+        return r, None
+    _, g1 = yaw_and_gradient(R1)
+    dq = np.array([-s * ax - c * ay, c * ax - s * ay])   # d(Rot2(d) a_imu)/dd
     J0 = np.zeros((2, 6))
-    J0[:, 3:] = R0[:2, :]
+    J0[:, 3:] = P0.rotation().matrix()[:2, :]
     J1 = np.zeros((2, 6))
-    J1[:, :3] = -np.outer(dQ @ a_imu, g1)
+    J1[:, :3] = -dq[:, None] * g1[None, :]
     J1[:, 3:] = -2.0 * R1[:2, :]
     J2 = np.zeros((2, 6))
-    J2[:, 3:] = R2[:2, :]
+    J2[:, 3:] = P2.rotation().matrix()[:2, :]
     return r, [J0, J1, J2]
 
 
@@ -46,6 +49,6 @@ def curvature_factor(k0: int, k1: int, k2: int, p_imu: np.ndarray, psi1_imu: flo
     psi = float(psi1_imu)
 
     def residual(P0, P1, P2, jac=True):
-        return curvature_residual(P0, P1, P2, a_imu, psi)
+        return curvature_residual(P0, P1, P2, a_imu, psi, jac)
 
     return custom_factor(noise, [k0, k1, k2], ("pose", "pose", "pose"), residual)

@@ -242,8 +242,10 @@ def solve_graph(capture: Capture, cfg: GraphConfig) -> SolveResult:
     times["registration"] = t1 - t0
     p = build_problem(capture, cfg, reg)
     cc = cfg.camera
-    first_kernel = "huber" if (cc.kernel == "cauchy" and cc.warm_start) else cc.kernel
-    cams = camera_factors(p, float(reg.camera_time_offset_s), first_kernel)
+    warm = cc.kernel == "cauchy" and cc.warm_start
+    first_kernel = "huber" if warm else cc.kernel
+    cams = camera_factors(p, float(reg.camera_time_offset_s), first_kernel,
+                          cc.warm_start_per_keyframe if warm else None)
     if not cams:
         raise SolverError(f"{capture.path or capture.meta.name}/camera.npz: no gated camera localization falls "
                           f"inside the body recording at the registered time offset")

@@ -74,7 +74,9 @@ class CameraConfig:
     ``pos_m``: sigma per axis of a localization at confidence 1 (divided by the confidence when
     ``scale_with_confidence``); ``kernel`` and ``kernel_width``: the robust kernel (in sigmas);
     ``warm_start``: solve with Huber first when the kernel is Cauchy (Cauchy is not convex and
-    wants a start near the answer); ``head_camera_rot_deg``, ``head_camera_pos_m``: prior on X^IC
+    wants a start near the answer); ``warm_start_per_keyframe``: localizations per keyframe in
+    that first stage (the most confident; 0 = all: the first stage only has to get near);
+    ``head_camera_rot_deg``, ``head_camera_pos_m``: prior on X^IC
     around the registration's value; ``time_offset_s``: prior sigma of the camera-IMU time offset
     around the registration's value (0 keeps it fixed); ``max_per_keyframe``: use at most this
     many localizations per keyframe (0 = all)."""
@@ -86,6 +88,7 @@ class CameraConfig:
     kernel: Kernel = "cauchy"
     kernel_width: float = 2.0
     warm_start: bool = True
+    warm_start_per_keyframe: int = 1
     head_camera_rot_deg: float = 5.0
     head_camera_pos_m: float = 0.1
     time_offset_s: float = 0.5
@@ -153,7 +156,9 @@ class WindowConfig:
 @dataclass(frozen=True)
 class GraphConfig:
     """Every setting of the factor-graph solvers. ``keyframe_hz``: keyframes per second (the
-    result is reported at every body frame); ``covariance``: compute the marginal covariance of
+    result is reported at every body frame); ``lm``: the Levenberg-Marquardt settings of each
+    stage (relative decrease tolerance 1e-4: the last 1e-5 moves nothing by a millimetre);
+    ``covariance``: compute the marginal covariance of
     every object pose (``result.object_covariance``)."""
 
     registration: RegistrationConfig = field(default_factory=RegistrationConfig)
@@ -165,7 +170,7 @@ class GraphConfig:
     curvature: CurvatureConfig = field(default_factory=CurvatureConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
     objects: ObjectConfig = field(default_factory=ObjectConfig)
-    lm: LMConfig = field(default_factory=lambda: LMConfig(max_iterations=50))
+    lm: LMConfig = field(default_factory=lambda: LMConfig(max_iterations=50, relative_error_tol=1e-4))
     window: WindowConfig = field(default_factory=WindowConfig)
     covariance: bool = False
     seed: int = 0

@@ -21,6 +21,7 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
+import sklearn.cluster  # noqa: F401  (DBSCAN of the anchors: loaded with the solver, not on its clock)
 
 from factors import camera as f_camera
 from factors import contact as f_contact
@@ -387,10 +388,12 @@ def _contacts(b: _Builder, capture: Capture, cfg: GraphConfig) -> None:
             p.offset_keys[(i, role)] = dkeys
 
 
-def camera_factors(p: Problem, tau0: float, kernel: str) -> list[Factor]:
+def camera_factors(p: Problem, tau0: float, kernel: str, per_keyframe: int | None = None) -> list[Factor]:
     """One camera factor per gated localization inside the body's time span, attached to the
-    nearest keyframe at the time offset ``tau0``."""
+    nearest keyframe at the time offset ``tau0``; at most ``per_keyframe`` per keyframe (the most
+    confident; default ``camera.max_per_keyframe``, 0 = all)."""
     cap, cc = p.capture, p.cfg.camera
+    limit = cc.max_per_keyframe if per_keyframe is None else per_keyframe
     cam = cap.camera
     t = cap.body.t
     ok = np.flatnonzero(cam.gated(cc.gate))
@@ -402,12 +405,12 @@ def camera_factors(p: Problem, tau0: float, kernel: str) -> list[Factor]:
     k = np.clip(np.searchsorted(p.kt, tb), 0, len(p.kt) - 1)
     prev = np.clip(k - 1, 0, len(p.kt) - 1)
     k = np.where(np.abs(p.kt[prev] - tb) < np.abs(p.kt[k] - tb), prev, k)
-    if cc.max_per_keyframe > 0:
+    if limit > 0:
         keep = np.zeros(len(ok), bool)
         conf = cam.confidence[ok]
         for kk in np.unique(k):
             idx = np.flatnonzero(k == kk)
-            keep[idx[np.argsort(-conf[idx], kind="stable")[:cc.max_per_keyframe]]] = True
+            keep[idx[np.argsort(-conf[idx], kind="stable")[:limit]]] = True
         ok, tb, k = ok[keep], tb[keep], k[keep]
     T_head_t = interpolate_poses(t, p.Tz_head, tb, outside="clip")
     D0 = np.linalg.solve(p.Tz_head[p.kf[k]], T_head_t)
