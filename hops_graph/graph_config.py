@@ -53,8 +53,8 @@ class WorldConfig:
     prior_vertical_m: float = 0.01
     tie_every_s: float = 1.0
     tie_tilt_deg: float = 3.0
-    tie_heading_deg: float = 180.0
-    tie_horizontal_m: float = 100.0
+    tie_heading_deg: float = 45.0
+    tie_horizontal_m: float = 5.0
     tie_vertical_m: float = 0.05
 
 
@@ -144,13 +144,14 @@ class ObjectConfig:
 
 @dataclass(frozen=True)
 class WindowConfig:
-    """``graph-window``: ``lag_s`` seconds of keyframes stay in the fixed-lag smoother; a frame's
-    estimate is emitted once it leaves the window. ``relinearize_threshold``: ISAM2's (tangent
-    units), ``relinearize_skip``: relinearize every this many updates."""
+    """``graph-window``: ``lag_s`` seconds of keyframes stay in the fixed-lag smoother; every
+    ``update_s`` seconds of data the window is solved (at most ``iterations`` Levenberg-Marquardt
+    iterations) and what is older than the lag is marginalized and emitted. Latency of an
+    estimate: between ``lag_s`` and ``lag_s + update_s``."""
 
-    lag_s: float = 8.0
-    relinearize_threshold: float = 0.01
-    relinearize_skip: int = 1
+    lag_s: float = 5.0
+    update_s: float = 1.0
+    iterations: int = 5
 
 
 @dataclass(frozen=True)

@@ -1,16 +1,25 @@
 """The sliding-window factor-graph solver (``graph-window``): the same graph, streamed.
 
 The variables and factors of :func:`hops_graph.graph_problem.build_problem`, each stamped with
-a body time, are fed keyframe by keyframe into ``gtsam.IncrementalFixedLagSmoother`` (ISAM2 over
-the last ``window.lag_s`` seconds; its cost per step is flat in the capture's length). Long-lived
-variables (X^WZ, X^IC, the time offset, an object's resting pose, a contact point) stay in the
-window as long as new factors reach them: every key of a new factor is re-stamped with the step's
-time. A keyframe's estimate is emitted the step before any of its variables would be
-marginalized, and never revised afterwards: what :func:`stream` yields is what a live consumer
-would get ``lag_s`` seconds after the fact. New variables start from the previous estimate
-carried by the IMU's relative motion (causal); the initial guess of an object's first resting
-pose is the DBSCAN mean of that rest span's localizations (the only non-causal input, a guess
-the anchors then refine).
+a body time, are fed in time order into :class:`FixedLagSmoother`: every ``window.update_s``
+seconds of data the window (the last ``window.lag_s`` seconds, plus the long-lived variables:
+X^WZ, X^IC, the time offset, an object's resting pose and a contact point while factors still
+reach them) is solved by the Python-driven Levenberg-Marquardt of :mod:`hops_graph.lm`, then the
+variables older than the lag are marginalized: the factors on them are linearized at the
+current estimate, the variables eliminated, and what remains on the separator stays in the
+window as ``gtsam.LinearContainerFactor`` (first-estimate Jacobians). The cost per update
+depends on the window only, so the whole run is linear in the capture's length.
+
+This is the equivalent of ``gtsam.IncrementalFixedLagSmoother`` that the issue allows: the
+4.3.0 wheel's smoother stops on this graph with "Asking to remove variables from the variable
+index that are not unused" when it marginalizes keyframes near a contact (the marginalization
+bugs fixed upstream after 4.3.0, borglab/gtsam pull requests 1890, 2474 and 2749).
+
+A keyframe's estimate is emitted when its root pose is marginalized and never revised: what
+:func:`stream` yields is what a live consumer would get ``lag_s`` to ``lag_s + update_s``
+seconds after the fact. New variables start from the current estimate carried by the IMU's
+relative motion (causal); the initial guess of an object's first resting pose is the DBSCAN
+mean of that rest span's localizations (the only non-causal input, a guess the anchors refine).
 """
 from __future__ import annotations
 
@@ -26,6 +35,7 @@ from .errors import SolverError
 from .graph import assemble, calibration_stats, check_inputs
 from .graph_config import GraphConfig
 from .graph_problem import Problem, build_problem, camera_factors
+from .lm import LMConfig, levenberg_marquardt
 from .registration import register
 from .result import SolveResult
 from .solvers import Solver
@@ -46,152 +56,233 @@ class KeyframeEstimate:
     offsets: dict[tuple[int, str], np.ndarray]
 
 
-class _Window:
-    def __init__(self, p: Problem, factors, cfg: GraphConfig):
+class FixedLagSmoother:
+    """A fixed-lag smoother over GTSAM factors: Levenberg-Marquardt on the window, marginalization
+    into linear container factors. ``last_use``: for each key, the time of the last factor that
+    will reach it (a key is kept, however old, until then)."""
+
+    def __init__(self, lag_s: float, lm: LMConfig, last_use: dict[int, float]):
         import gtsam
 
-        self.p = p
-        params = gtsam.ISAM2Params()
-        params.setRelinearizeThreshold(cfg.window.relinearize_threshold)
-        params.relinearizeSkip = max(1, cfg.window.relinearize_skip)
-        self.lag = float(cfg.window.lag_s)
-        self.smoother = gtsam.IncrementalFixedLagSmoother(self.lag, params)
-        order = np.argsort([f.time for f in factors], kind="stable")
-        self.factors = [factors[i] for i in order]
-        self.ftimes = np.array([f.time for f in self.factors])
-        self.last_ts: dict[int, float] = {}
-        self.inserted: set[int] = set()
-        self.step_times: list[float] = []
-        # the keys of each keyframe whose marginalization ends its estimate
-        K = len(p.kf)
-        self.kf_keys: list[list[int]] = [[int(p.root_keys[k])] for k in range(K)]
-        for keys in p.object_keys.values():
-            for k in range(K):
-                if int(keys[k]) in p.variables and p.variables[int(keys[k])].key >= 0:
-                    self.kf_keys[k].append(int(keys[k]))
-        for keys in p.offset_keys.values():
-            for k in np.flatnonzero(keys >= 0):
-                self.kf_keys[k].append(int(keys[k]))
-        # keys used again later than the window reaches stay in it until their last use
-        last_use: dict[int, float] = {}
-        for f in self.factors:
-            for key in f.factor.keys():
-                last_use[int(key)] = max(last_use.get(int(key), -np.inf), f.time)
+        self.lag = float(lag_s)
+        self.lm = lm
         self.last_use = last_use
-        self.long_lived: set[int] = set()
+        self.values = gtsam.Values()
+        self.factors: dict[int, object] = {}
+        self.key_factors: dict[int, set[int]] = {}
+        self.stamp: dict[int, float] = {}
+        self.final: dict[int, object] = {}
+        self._next = 0
+        self.update_times: list[float] = []
+        self.iterations = 0
 
-    # causal initial values --------------------------------------------------------------
-    def _estimate(self, key: int, kind: str = "pose"):
-        if kind == "pose":
-            return self.smoother.calculateEstimatePose3(key)
-        if kind == "point":
-            return np.asarray(self.smoother.calculateEstimatePoint3(key))
-        return np.asarray(self.smoother.calculateEstimateVector(key))
+    def _add_factor(self, f) -> None:
+        fid = self._next
+        self._next += 1
+        self.factors[fid] = f
+        for key in f.keys():
+            self.key_factors.setdefault(int(key), set()).add(fid)
 
-    def _initial(self, key: int, k: int):
+    def add(self, factors, values: dict[int, object], t: float) -> None:
+        for key, v in values.items():
+            self.values.insert(key, v)
+        for f in factors:
+            self._add_factor(f)
+            for key in f.keys():
+                self.stamp[int(key)] = t
+
+    def estimate(self, key: int):
+        return self.final[key] if key in self.final else _read(self.values, key)
+
+    def update(self, t: float) -> list[int]:
+        """Solve the window, then marginalize what is older than ``t - lag`` and no longer
+        reached; returns the marginalized keys."""
         import gtsam
 
-        p = self.p
-        var = p.variables[key]
-        sym = gtsam.Symbol(key)
-        c = chr(sym.chr())
-        if c == "r" and k > 0 and int(p.root_keys[k - 1]) in self.inserted:
-            prev = self._estimate(int(p.root_keys[k - 1]))
-            return prev.compose(gtsam.Pose3(np.linalg.solve(p.Tz_root[p.kf[k - 1]], p.Tz_root[p.kf[k]])))
-        if c == "h":
-            kk = int(np.searchsorted(p.head_keys, key)) if False else int(sym.index())
-            root_key = int(p.root_keys[kk])
-            root = self._cache.get(root_key) or (self._estimate(root_key) if root_key in self.inserted else None)
-            if root is not None:
-                return root.compose(gtsam.Pose3(np.linalg.solve(p.Tz_root[p.kf[kk]], p.Tz_head[p.kf[kk]])))
-        if c in ("o", "s") and k > 0:
-            for keys in p.object_keys.values():
-                if keys[k] == key and int(keys[k - 1]) in self.inserted and keys[k - 1] != key:
-                    return self._estimate(int(keys[k - 1]))
-        return var.value
-
-    def step(self, k: int, t_lo: float, t_hi: float) -> None:
-        import gtsam
-
-        p = self.p
-        lo = int(np.searchsorted(self.ftimes, t_lo, side="right")) if np.isfinite(t_lo) else 0
-        hi = int(np.searchsorted(self.ftimes, t_hi, side="right"))
-        graph = gtsam.NonlinearFactorGraph()
-        values = gtsam.Values()
-        stamps: dict[int, float] = {}
-        self._cache: dict[int, object] = {}
-        new_keys = []
-        for f in self.factors[lo:hi]:
-            for key in f.factor.keys():
-                key = int(key)
-                if key not in self.inserted and key not in self._cache:
-                    new_keys.append(key)
-                    self._cache[key] = None
-                stamps[key] = t_hi
-            graph.add(f.factor)
-        # roots first, so heads and contact points start from them
-        new_keys.sort(key=lambda q: {"r": 0, "h": 1}.get(chr(gtsam.Symbol(q).chr()), 2))
-        for key in new_keys:
-            v = self._initial(key, k)
-            if chr(gtsam.Symbol(key).chr()) == "c":
-                v = self._contact_point(key, k, values)
-            self._cache[key] = v
-            values.insert(key, v)
-        self.long_lived.update(q for q in stamps if self.last_use.get(q, -np.inf) > t_hi + self.lag * 0.5)
-        for q in list(self.long_lived):
-            if self.last_use[q] < t_hi:
-                self.long_lived.discard(q)
-            else:
-                stamps[q] = t_hi
         t0 = time.perf_counter()
-        self.smoother.update(graph, values, stamps)
-        self.step_times.append(time.perf_counter() - t0)
-        self.inserted.update(new_keys)
-        self.last_ts.update(stamps)
+        graph = gtsam.NonlinearFactorGraph()
+        for f in self.factors.values():
+            graph.add(f)
+        res = levenberg_marquardt(graph, self.values, self.lm)
+        self.values = res.values
+        self.iterations += res.iterations
+        old = [k for k, ts in self.stamp.items() if ts < t - self.lag and self.last_use.get(k, -np.inf) < t]
+        if old:
+            self._marginalize(old)
+        self.update_times.append(time.perf_counter() - t0)
+        return old
 
-    def _contact_point(self, key: int, k: int, values):
-        """A contact point starts where the hand is, in the object's frame, at its first keyframe."""
+    def flush(self) -> None:
+        import gtsam
+
+        graph = gtsam.NonlinearFactorGraph()
+        for f in self.factors.values():
+            graph.add(f)
+        self.values = levenberg_marquardt(graph, self.values, self.lm).values
+
+    def _marginalize(self, keys: list[int]) -> None:
+        import gtsam
+
+        ids = set().union(*(self.key_factors.get(k, set()) for k in keys))
+        sub = gtsam.NonlinearFactorGraph()
+        for i in ids:
+            sub.add(self.factors[i])
+        for k in keys:
+            self.final[k] = _read(self.values, k)
+        if ids:
+            lin = sub.linearize(self.values)
+            order = gtsam.Ordering()
+            for k in keys:
+                if k in self.key_factors:
+                    order.push_back(k)
+            _, rest = lin.eliminatePartialSequential(order)
+        for i in ids:
+            for key in self.factors[i].keys():
+                self.key_factors[int(key)].discard(i)
+            del self.factors[i]
+        for k in keys:
+            self.values.erase(k)
+            self.stamp.pop(k, None)
+            self.key_factors.pop(k, None)
+        if ids:
+            for j in range(rest.size()):
+                f = rest.at(j)
+                if f is None or len(f.keys()) == 0:
+                    continue
+                lp = gtsam.Values()
+                for key in f.keys():
+                    lp.insert(int(key), _read(self.values, int(key)))
+                self._add_factor(gtsam.LinearContainerFactor(f, lp))
+
+
+def _read(values, key: int):
+    import gtsam
+
+    c = chr(gtsam.Symbol(key).chr())
+    if c in ("c", "d"):
+        return np.asarray(values.atPoint3(key), np.float64)
+    if c == "t":
+        return np.asarray(values.atVector(key), np.float64)
+    return values.atPose3(key)
+
+
+class _Initializer:
+    """Causal initial values for the variables a stream step introduces."""
+
+    def __init__(self, p: Problem, smoother: FixedLagSmoother, factors):
+        self.p = p
+        self.s = smoother
+        self.contact_of = {}
+        for f in factors:
+            if f.family == "contact":
+                keys = [int(k) for k in f.factor.keys()]
+                self.contact_of.setdefault(keys[2], keys)
+        self.kindex = {}
+        for k in range(len(p.kf)):
+            self.kindex[int(p.root_keys[k])] = k
+            self.kindex[int(p.head_keys[k])] = k
+
+    def _known(self, key: int, new: dict):
+        if key in new:
+            return new[key]
+        if key in self.s.final or self.s.values.exists(key):
+            return self.s.estimate(key)
+        return None
+
+    def value(self, key: int, new: dict):
+        import gtsam
+
         p = self.p
-        for f in self.factors:
-            if f.family == "contact" and int(f.factor.keys()[2]) == key:
-                kr, ko = int(f.factor.keys()[0]), int(f.factor.keys()[1])
-                R = values.atPose3(kr) if values.exists(kr) else self._estimate(kr)
-                O = values.atPose3(ko) if values.exists(ko) else self._estimate(ko)
-                T0 = p.variables[kr].value
-                c0 = p.variables[key].value
-                # the builder's guess, moved from its initial root/object to the current ones
-                hand_w = T0.transformFrom(p.variables[ko].value.transformTo(c0)) if False else None
-                h = p.variables[kr].value.transformTo(p.variables[ko].value.transformFrom(c0))
+        c = chr(gtsam.Symbol(key).chr())
+        var = p.variables[key].value
+        if c == "r":
+            k = self.kindex[key]
+            prev = self._known(int(p.root_keys[k - 1]), new) if k > 0 else None
+            if prev is not None:
+                return prev.compose(gtsam.Pose3(np.linalg.solve(p.Tz_root[p.kf[k - 1]], p.Tz_root[p.kf[k]])))
+        elif c == "h":
+            k = self.kindex[key]
+            root = self._known(int(p.root_keys[k]), new)
+            if root is not None:
+                return root.compose(gtsam.Pose3(np.linalg.solve(p.Tz_root[p.kf[k]], p.Tz_head[p.kf[k]])))
+        elif c in ("o", "s"):
+            for keys in p.object_keys.values():
+                idx = np.flatnonzero(keys == key)
+                if len(idx) and idx[0] > 0 and keys[idx[0] - 1] != key:
+                    prev = self._known(int(keys[idx[0] - 1]), new)
+                    if prev is not None:
+                        return prev
+        elif c == "c" and key in self.contact_of:
+            kr, ko = self.contact_of[key][:2]
+            R, O = self._known(kr, new), self._known(ko, new)
+            if R is not None and O is not None:
+                h = p.variables[kr].value.transformTo(p.variables[ko].value.transformFrom(var))
                 return np.asarray(O.transformTo(R.transformFrom(h)), np.float64)
-        return p.variables[key].value
-
-    def emit(self, k: int) -> KeyframeEstimate:
-        p = self.p
-        root = self._estimate(int(p.root_keys[k])).matrix()
-        objs = {name: self._estimate(int(keys[k])).matrix() for name, keys in p.object_keys.items()}
-        offs = {ik: (np.asarray(self._estimate(int(keys[k]), "point")) if keys[k] >= 0 else np.zeros(3))
-                for ik, keys in p.offset_keys.items()}
-        return KeyframeEstimate(k, int(p.kf[k]), float(p.kt[k]), root, objs, offs)
+        return var
 
 
-def stream(p: Problem, factors, cfg: GraphConfig) -> Iterator[KeyframeEstimate]:
-    """Feed the problem keyframe by keyframe; yield each keyframe's estimate once, the step before
-    it leaves the window (and the rest at the end)."""
-    w = _Window(p, factors, cfg)
+def stream(p: Problem, factors, cfg: GraphConfig, stats: dict | None = None) -> Iterator[KeyframeEstimate]:
+    """Feed the problem in time order; yield each keyframe's estimate once, when it leaves the
+    window (the rest at the end). ``stats``, when given, receives the run's figures."""
+    import gtsam
+
+    wc = cfg.window
+    order = np.argsort([f.time for f in factors], kind="stable")
+    factors = [factors[i] for i in order]
+    ftimes = np.array([f.time for f in factors])
+    last_use: dict[int, float] = {}
+    for f in factors:
+        for key in f.factor.keys():
+            last_use[int(key)] = max(last_use.get(int(key), -np.inf), f.time)
+    sm = FixedLagSmoother(wc.lag_s, replace_lm(cfg.lm, wc.iterations), last_use)
+    init = _Initializer(p, sm, factors)
     K = len(p.kf)
-    emitted = 0
-    t_prev = -np.inf
+    root_k = {int(p.root_keys[k]): k for k in range(K)}
+    emitted = np.zeros(K, bool)
+    known: set[int] = set()
+    lo = 0
+    next_update = float(p.kt[0]) + wc.update_s
+
+    def emit(k: int) -> KeyframeEstimate:
+        objs = {name: sm.estimate(int(keys[k])).matrix() for name, keys in p.object_keys.items()}
+        offs = {ik: (np.asarray(sm.estimate(int(keys[k]))) if keys[k] >= 0 else np.zeros(3))
+                for ik, keys in p.offset_keys.items()}
+        emitted[k] = True
+        return KeyframeEstimate(k, int(p.kf[k]), float(p.kt[k]), sm.estimate(int(p.root_keys[k])).matrix(),
+                                objs, offs)
+
     for k in range(K):
-        w.step(k, t_prev, float(p.kt[k]))
-        t_prev = float(p.kt[k])
-        thr = (float(p.kt[k + 1]) if k + 1 < K else np.inf) - w.lag
-        while emitted <= k and min(w.last_ts.get(q, np.inf) for q in w.kf_keys[emitted]) <= thr + 1e-9:
-            yield w.emit(emitted)
-            emitted += 1
-    while emitted < K:
-        yield w.emit(emitted)
-        emitted += 1
-    stream.last_window = w  # for statistics of the last run
+        t = float(p.kt[k])
+        hi = int(np.searchsorted(ftimes, t, side="right"))
+        new: dict[int, object] = {}
+        batch = factors[lo:hi]
+        lo = hi
+        fresh = sorted({int(q) for f in batch for q in f.factor.keys()} - known,
+                       key=lambda q: {"r": 0, "h": 1}.get(chr(gtsam.Symbol(q).chr()), 2))
+        for q in fresh:
+            new[q] = init.value(q, new)
+        known.update(fresh)
+        sm.add([f.factor for f in batch], new, t)
+        if t >= next_update or k == K - 1:
+            next_update = t + wc.update_s
+            for q in sm.update(t) if k < K - 1 else []:
+                if q in root_k:
+                    yield emit(root_k[q])
+    sm.flush()
+    for k in np.flatnonzero(~emitted):
+        yield emit(int(k))
+    if stats is not None:
+        ut = np.array(sm.update_times) if sm.update_times else np.zeros(1)
+        stats.update({"updates": len(sm.update_times), "update_ms_mean": float(1e3 * ut.mean()),
+                      "update_ms_max": float(1e3 * ut.max()), "iterations": sm.iterations,
+                      "window_factors_end": len(sm.factors)})
+        stats["_smoother"] = sm
+
+
+def replace_lm(lm: LMConfig, iterations: int) -> LMConfig:
+    from dataclasses import replace
+
+    return replace(lm, max_iterations=iterations)
 
 
 def solve_window(capture: Capture, cfg: GraphConfig) -> SolveResult:
@@ -212,28 +303,32 @@ def solve_window(capture: Capture, cfg: GraphConfig) -> SolveResult:
     root_kf = np.zeros((K, 4, 4))
     obj_kf = {name: np.zeros((K, 4, 4)) for name in p.object_keys}
     offs = {ik: np.zeros((K, 3)) for ik in p.offset_keys}
-    for est in stream(p, p.factors + cams, cfg):
+    run: dict = {}
+    for est in stream(p, p.factors + cams, cfg, run):
         root_kf[est.k] = est.root
         for name, T in est.objects.items():
             obj_kf[name][est.k] = T
         for ik, d in est.offsets.items():
             offs[ik][est.k] = d
-    w = stream.last_window
+    sm = run.pop("_smoother")
     t3 = time.perf_counter()
     times["solve"] = t3 - t2
-    final = w.smoother.calculateEstimate()
     duration = float(capture.body.t[-1] - capture.body.t[0])
-    st = np.array(w.step_times)
     stats = {"keyframes": K, "variables": len(p.variables), "camera_factors": len(cams),
-             "lag_s": cfg.window.lag_s, "steps": len(st), "step_ms_mean": float(1e3 * st.mean()),
-             "step_ms_max": float(1e3 * st.max()), "realtime_factor": duration / max(times["solve"], 1e-9),
-             "calibration": calibration_stats(p, final) if final.exists(p.key_offset) else None,
-             "registration": {"estimated": list(reg.estimated)}}
-    C = final.atPose3(p.key_head_camera).matrix() if final.exists(p.key_head_camera) else reg.T_head_camera
-    out = assemble(p, "graph-window", root_kf, obj_kf, offs, C, stats, times)
+             "lag_s": cfg.window.lag_s, "update_s": cfg.window.update_s,
+             "realtime_factor": duration / max(times["solve"], 1e-9),
+             "registration": {"estimated": list(reg.estimated)}, **run}
+    import gtsam
+
+    final = gtsam.Values(sm.values)
+    for key in (p.key_offset, p.key_head_camera, p.key_world):
+        if not final.exists(key):
+            final.insert(key, sm.estimate(key))
+    stats["calibration"] = calibration_stats(p, final)
+    out = assemble(p, "graph-window", root_kf, obj_kf, offs, final.atPose3(p.key_head_camera).matrix(), stats, times)
     times["assemble"] = time.perf_counter() - t3
     return out
 
 
 WINDOW_SOLVER = Solver("graph-window", GraphConfig, solve_window,
-                       "the factor graph over a sliding window (ISAM2 fixed-lag smoother), streamable")
+                       "the factor graph over a sliding window (fixed-lag smoother), streamable")
