@@ -196,7 +196,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="suite (default) or scaling")
     s.add_argument("--suite", default="quick", help="tiny, quick (default) or standard")
     s.add_argument("--out", required=True, help="output folder")
-    s.add_argument("--solvers", default="hps,hps-vol,hops", help="comma-separated solver names")
+    s.add_argument("--solvers", default="hps,hps-vol,hops,graph,graph-window", help="comma-separated solver names")
     s.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     s.add_argument("--cache", default=None, help="capture cache folder (default OUT/captures)")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -211,7 +211,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Simulate the default scenario into ./hops-demo/capture, validate it, "
                                    "solve it with every solver and print their measures side by side.")
     s.add_argument("--out", default="hops-demo", help="folder to write (default ./hops-demo)")
-    s.add_argument("--solvers", default="hps,hps-vol,hops", help="comma-separated solvers to run")
+    s.add_argument("--solvers", default="hps,hps-vol,hops,graph,graph-window", help="comma-separated solvers to run")
     s.add_argument("--scenario", default=None, help="scenario (default drag-chair)")
     s.add_argument("--seed", type=int, default=0)
     s.set_defaults(func=_cmd_demo)

@@ -123,3 +123,23 @@ def tiny_capture(tmp_path, _tiny_capture_master) -> Path:
     dest = tmp_path / "tiny"
     shutil.copytree(_tiny_capture_master, dest)
     return dest
+
+
+@pytest.fixture(scope="session")
+def drag_chair(tmp_path_factory) -> Path:
+    """A simulated drag-chair capture (seed 0), written once per session; do not modify it."""
+    from hops_graph.sim import simulate_to_folder
+
+    out = tmp_path_factory.mktemp("sim") / "drag-chair"
+    simulate_to_folder(out, "drag-chair", seed=0)
+    return out
+
+
+@pytest.fixture(scope="session")
+def open_door(tmp_path_factory) -> Path:
+    """A simulated open-door capture (seed 1), written once per session; do not modify it."""
+    from hops_graph.sim import simulate_to_folder
+
+    out = tmp_path_factory.mktemp("sim") / "open-door"
+    simulate_to_folder(out, "open-door", seed=1)
+    return out

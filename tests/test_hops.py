@@ -74,15 +74,6 @@ def test_small_geometric_steps():
 
 
 @pytest.fixture(scope="module")
-def drag_chair(tmp_path_factory):
-    from hops_graph.sim import simulate_to_folder
-
-    out = tmp_path_factory.mktemp("hops") / "drag-chair"
-    simulate_to_folder(out, "drag-chair", seed=0)
-    return out
-
-
-@pytest.fixture(scope="module")
 def solved(drag_chair):
     cap = read_capture(drag_chair)
     return {name: solve(cap, name).metrics for name in ("hps", "hps-vol", "hops")}

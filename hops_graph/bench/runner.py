@@ -24,7 +24,7 @@ from .suite import CaptureSpec, ensure_capture, suite_with_skips
 
 log = logging.getLogger(__name__)
 
-DEFAULT_SOLVERS: tuple[str, ...] = ("hps", "hps-vol", "hops")
+DEFAULT_SOLVERS: tuple[str, ...] = ("hps", "hps-vol", "hops", "graph", "graph-window")
 #: Per-object measures recorded besides every overall measure.
 OBJECT_MEASURES: tuple[str, ...] = ("e_obj_cm", "contact_gap_cm")
 

@@ -126,7 +126,7 @@ def _run_child(capture: Path, solver: str, timeout_s: float | None) -> dict:
     raise RuntimeError(f"child process failed: {tail[0]}")
 
 
-def run_scaling(out_dir: str | Path, solvers: tuple[str, ...] = ("hps", "hps-vol", "hops"),
+def run_scaling(out_dir: str | Path, solvers: tuple[str, ...] = ("hps", "hps-vol", "hops", "graph", "graph-window"),
                 frames: tuple[int, ...] = (1000, 4000, 16000, 54000), repeats: int = 3, seed: int = 0,
                 timeout_s: float | None = None) -> list[dict]:
     """Measure every (solver, length); write ``scaling.csv``, ``scaling.md``, ``scaling.png``.
