@@ -147,11 +147,26 @@ class WindowConfig:
     """``graph-window``: ``lag_s`` seconds of keyframes stay in the fixed-lag smoother; every
     ``update_s`` seconds of data the window is solved (at most ``iterations`` Levenberg-Marquardt
     iterations) and what is older than the lag is marginalized and emitted. Latency of an
-    estimate: between ``lag_s`` and ``lag_s + update_s``."""
+    estimate: between ``lag_s`` and ``lag_s + update_s``, except for the frames of an
+    interaction, which wait until the object has been seen at rest after it (its first
+    localization plus ``anchor_wait_s``), at most ``interaction_max_lag_s`` after the
+    interaction ends: while the object is unseen only that sighting tells where it went.
+    Warm-up: nothing leaves the window until the camera-IMU time offset and X^IC's translation
+    are known, their marginal sigmas at most ``warmup_offset_sigma_s`` (s) and
+    ``warmup_head_camera_sigma_m`` (m, largest axis; on a straight walk a camera offset, a time
+    shift and a shifted head look alike, a turn tells them apart), after at least ``warmup_min_s``
+    and at most ``warmup_max_s`` seconds of data; one solve to convergence ends the warm-up. The
+    first frames therefore wait longer than ``lag_s`` (``stats.warmup_s`` says how long)."""
 
     lag_s: float = 5.0
-    update_s: float = 1.0
+    update_s: float = 2.0
     iterations: int = 5
+    anchor_wait_s: float = 1.0
+    interaction_max_lag_s: float = 30.0
+    warmup_min_s: float = 10.0
+    warmup_max_s: float = 60.0
+    warmup_offset_sigma_s: float = 0.01
+    warmup_head_camera_sigma_m: float = 0.025
 
 
 @dataclass(frozen=True)

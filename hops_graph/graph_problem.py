@@ -58,12 +58,14 @@ class Variable:
 
 @dataclass
 class Factor:
-    """``sigmas``: the base sigmas of a robust factor (to tell inliers from outliers)."""
+    """``sigmas``: the base sigmas of a robust factor (to tell inliers from outliers); ``frame``:
+    the camera frame of a camera factor."""
 
     family: str
     factor: object
     time: float
     sigmas: np.ndarray | None = None
+    frame: int = -1
 
 
 @dataclass
@@ -388,15 +390,22 @@ def _contacts(b: _Builder, capture: Capture, cfg: GraphConfig) -> None:
             p.offset_keys[(i, role)] = dkeys
 
 
-def camera_factors(p: Problem, tau0: float, kernel: str, per_keyframe: int | None = None) -> list[Factor]:
+def camera_factors(p: Problem, tau0: float, kernel: str, per_keyframe: int | None = None,
+                   frames: np.ndarray | None = None) -> list[Factor]:
     """One camera factor per gated localization inside the body's time span, attached to the
     nearest keyframe at the time offset ``tau0``; at most ``per_keyframe`` per keyframe (the most
-    confident; default ``camera.max_per_keyframe``, 0 = all)."""
+    confident; default ``camera.max_per_keyframe``, 0 = all); only the camera ``frames`` given
+    (indices), if any. Each factor's ``frame`` is its camera frame."""
     cap, cc = p.capture, p.cfg.camera
     limit = cc.max_per_keyframe if per_keyframe is None else per_keyframe
     cam = cap.camera
     t = cap.body.t
-    ok = np.flatnonzero(cam.gated(cc.gate))
+    gated = cam.gated(cc.gate)
+    if frames is not None:
+        sel = np.zeros(len(gated), bool)
+        sel[np.asarray(frames, np.int64)] = True
+        gated &= sel
+    ok = np.flatnonzero(gated)
     tb = cam.t[ok] + tau0
     inside = (tb >= t[0]) & (tb <= t[-1])
     ok, tb = ok[inside], tb[inside]
@@ -412,9 +421,12 @@ def camera_factors(p: Problem, tau0: float, kernel: str, per_keyframe: int | Non
             idx = np.flatnonzero(k == kk)
             keep[idx[np.argsort(-conf[idx], kind="stable")[:limit]]] = True
         ok, tb, k = ok[keep], tb[keep], k[keep]
-    T_head_t = interpolate_poses(t, p.Tz_head, tb, outside="clip")
+    # only the body frames around the queries (a stream asks for a few at a time)
+    a = max(0, int(np.searchsorted(t, tb.min())) - 3)
+    b = min(len(t), int(np.searchsorted(t, tb.max())) + 3)
+    T_head_t = interpolate_poses(t[a:b], p.Tz_head[a:b], tb, outside="clip")
     D0 = np.linalg.solve(p.Tz_head[p.kf[k]], T_head_t)
-    xi = body_twist(t, p.Tz_head, tb)
+    xi = body_twist(t[a:b], p.Tz_head[a:b], tb)
     base = pose_sigmas(cc.rot_deg * DEG, cc.pos_m)
     out = []
     for m, j in enumerate(ok):
@@ -422,7 +434,7 @@ def camera_factors(p: Problem, tau0: float, kernel: str, per_keyframe: int | Non
         noise = robust(diagonal(base * scale), kernel, cc.kernel_width)
         out.append(Factor("camera", f_camera.camera_factor(int(p.head_keys[k[m]]), p.key_head_camera, p.key_offset,
                                                             cam.T_world_camera[j], D0[m], xi[m], tau0, noise),
-                          float(p.kt[k[m]]), base * scale))
+                          float(p.kt[k[m]]), base * scale, int(j)))
     return out
 
 

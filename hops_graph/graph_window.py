@@ -15,9 +15,16 @@ This is the equivalent of ``gtsam.IncrementalFixedLagSmoother`` that the issue a
 index that are not unused" when it marginalizes keyframes near a contact (the marginalization
 bugs fixed upstream after 4.3.0, borglab/gtsam pull requests 1890, 2474 and 2749).
 
-A keyframe's estimate is emitted when its root pose is marginalized and never revised: what
-:func:`stream` yields is what a live consumer would get ``lag_s`` to ``lag_s + update_s``
-seconds after the fact. New variables start from the current estimate carried by the IMU's
+A keyframe's body estimate is emitted once its own variables are marginalized and never revised;
+an object's pose once the variable that holds it is (a resting object's pose once for its whole
+rest span, when that span has closed and left the window):
+what :func:`stream` yields is what a live consumer would get ``lag_s`` to ``lag_s + update_s``
+seconds after the fact; the first estimates wait until the camera-IMU time offset and X^IC's
+translation are known (marginal sigmas below ``warmup_offset_sigma_s`` and
+``warmup_head_camera_sigma_m``: on a straight walk a camera offset, a time shift and a shifted
+head look alike, a turn tells them apart), between ``warmup_min_s`` and ``warmup_max_s``
+of data, with one solve to convergence at the end of the warm-up; and the frames of an interaction wait
+until the object has been seen at rest after it (``WindowConfig``). New variables start from the current estimate carried by the IMU's
 relative motion (causal); the initial guess of an object's first resting pose is the DBSCAN
 mean of that rest span's localizations (the only non-causal input, a guess the anchors refine).
 """
@@ -45,15 +52,27 @@ log = logging.getLogger(__name__)
 
 @dataclass
 class KeyframeEstimate:
-    """What the window emits for keyframe ``k`` (body frame ``frame``, time ``t`` s): the root
-    pose (4,4) in W, each object's pose (4,4) and each (interval, hand)'s offset (3,) m."""
+    """The body at keyframe ``k`` (body frame ``frame``, time ``t`` s): the root pose (4,4) in W
+    and each (interval, hand)'s offset (3,) m (zero outside contacts)."""
 
     k: int
     frame: int
     t: float
     root: np.ndarray
-    objects: dict[str, np.ndarray]
     offsets: dict[tuple[int, str], np.ndarray]
+
+
+@dataclass
+class ObjectEstimate:
+    """Object ``name``'s pose (4,4) in W at keyframe ``k``. A resting object is one variable for
+    its whole rest span, so its pose is emitted when that span's variable leaves the window (the
+    rest span's frames all at once, none revised later); inside an interaction, per keyframe."""
+
+    name: str
+    k: int
+    frame: int
+    t: float
+    T_world_object: np.ndarray
 
 
 class FixedLagSmoother:
@@ -83,34 +102,61 @@ class FixedLagSmoother:
         for key in f.keys():
             self.key_factors.setdefault(int(key), set()).add(fid)
 
-    def add(self, factors, values: dict[int, object], t: float) -> None:
+    def add(self, factors, values: dict[int, object], t: float) -> list[int]:
+        """Insert new variables and factors at time ``t``; returns the factors' ids."""
         for key, v in values.items():
             self.values.insert(key, v)
+        ids = []
         for f in factors:
+            ids.append(self._next)
             self._add_factor(f)
             for key in f.keys():
                 self.stamp[int(key)] = t
+        return ids
+
+    def remove(self, ids) -> None:
+        """Drop factors (by id) that are still in the window."""
+        for i in ids:
+            f = self.factors.pop(i, None)
+            if f is not None:
+                for key in f.keys():
+                    self.key_factors.get(int(key), set()).discard(i)
 
     def estimate(self, key: int):
         return self.final[key] if key in self.final else _read(self.values, key)
 
-    def update(self, t: float) -> list[int]:
-        """Solve the window, then marginalize what is older than ``t - lag`` and no longer
-        reached; returns the marginalized keys."""
+    def update(self, t: float, marginalize: bool = True, lm: LMConfig | None = None) -> list[int]:
+        """Solve the window (with ``lm``, default the smoother's), then marginalize what is older
+        than ``t - lag`` and no longer reached (unless ``marginalize`` is false); returns the
+        marginalized keys."""
         import gtsam
 
         t0 = time.perf_counter()
         graph = gtsam.NonlinearFactorGraph()
         for f in self.factors.values():
             graph.add(f)
-        res = levenberg_marquardt(graph, self.values, self.lm)
+        res = levenberg_marquardt(graph, self.values, lm or self.lm)
         self.values = res.values
         self.iterations += res.iterations
-        old = [k for k, ts in self.stamp.items() if ts < t - self.lag and self.last_use.get(k, -np.inf) < t]
+        old = [k for k, ts in self.stamp.items() if ts < t - self.lag and self.last_use.get(k, -np.inf) < t] \
+            if marginalize else []
         if old:
             self._marginalize(old)
         self.update_times.append(time.perf_counter() - t0)
         return old
+
+    def covariances(self, keys: list[int]) -> list[np.ndarray] | None:
+        """Marginal covariances of ``keys`` in the window (None if the window is not determined)."""
+        import gtsam
+
+        graph = gtsam.NonlinearFactorGraph()
+        for f in self.factors.values():
+            graph.add(f)
+        try:
+            m = gtsam.Marginals(graph, self.values)
+            return [np.asarray(m.marginalCovariance(k)) for k in keys]
+        except RuntimeError:
+            return None
 
     def flush(self) -> None:
         import gtsam
@@ -221,12 +267,24 @@ class _Initializer:
         return var
 
 
-def stream(p: Problem, factors, cfg: GraphConfig, stats: dict | None = None) -> Iterator[KeyframeEstimate]:
-    """Feed the problem in time order; yield each keyframe's estimate once, when it leaves the
-    window (the rest at the end). ``stats``, when given, receives the run's figures."""
+def stream(p: Problem, factors, cfg: GraphConfig,
+           stats: dict | None = None) -> Iterator[KeyframeEstimate | ObjectEstimate]:
+    """Feed the problem in time order; yield each keyframe's body estimate and each object pose
+    once, when its variables leave the window (the rest at the end), in keyframe order for the
+    body and for each object. ``stats``, when given, receives the run's figures.
+
+    ``factors`` are the problem's factors without the camera's: a camera localization enters the
+    window when its time (camera clock plus the current estimate of the time offset) is reached,
+    attached to its keyframe at that estimate; at the end of the warm-up the localizations in the
+    window are attached again at the calibrated offset."""
     import gtsam
 
     wc = cfg.window
+    cam = p.capture.camera
+    cam_order = np.flatnonzero(cam.gated(cfg.camera.gate))
+    cam_order = cam_order[np.argsort(cam.t[cam_order], kind="stable")]
+    cam_ptr = 0
+    cam_ids: dict[int, int] = {}  # camera frame -> factor id in the window
     order = np.argsort([f.time for f in factors], kind="stable")
     factors = [factors[i] for i in order]
     ftimes = np.array([f.time for f in factors])
@@ -234,49 +292,141 @@ def stream(p: Problem, factors, cfg: GraphConfig, stats: dict | None = None) -> 
     for f in factors:
         for key in f.factor.keys():
             last_use[int(key)] = max(last_use.get(int(key), -np.inf), f.time)
+    for key in (p.key_head_camera, p.key_offset):
+        last_use[key] = np.inf
+    _hold_interactions(p, factors, last_use, wc)
     sm = FixedLagSmoother(wc.lag_s, replace_lm(cfg.lm, wc.iterations), last_use)
     init = _Initializer(p, sm, factors)
     K = len(p.kf)
-    root_k = {int(p.root_keys[k]): k for k in range(K)}
+    own = _own_keys(p)
     emitted = np.zeros(K, bool)
+    nxt = 0
+    warmed = False
+    warm_at = warm_sigma = None
     known: set[int] = set()
     lo = 0
     next_update = float(p.kt[0]) + wc.update_s
 
     def emit(k: int) -> KeyframeEstimate:
-        objs = {name: sm.estimate(int(keys[k])).matrix() for name, keys in p.object_keys.items()}
         offs = {ik: (np.asarray(sm.estimate(int(keys[k]))) if keys[k] >= 0 else np.zeros(3))
                 for ik, keys in p.offset_keys.items()}
         emitted[k] = True
-        return KeyframeEstimate(k, int(p.kf[k]), float(p.kt[k]), sm.estimate(int(p.root_keys[k])).matrix(),
-                                objs, offs)
+        return KeyframeEstimate(k, int(p.kf[k]), float(p.kt[k]), sm.estimate(int(p.root_keys[k])).matrix(), offs)
 
-    for k in range(K):
-        t = float(p.kt[k])
-        hi = int(np.searchsorted(ftimes, t, side="right"))
+    obj_next = {name: 0 for name in p.object_keys}
+
+    def objects_ready(final_only: bool = True):
+        for name, keys in p.object_keys.items():
+            while obj_next[name] < K and (not final_only or int(keys[obj_next[name]]) in sm.final):
+                k = obj_next[name]
+                obj_next[name] += 1
+                yield ObjectEstimate(name, k, int(p.kf[k]), float(p.kt[k]), sm.estimate(int(keys[k])).matrix())
+
+    def tau_now() -> float:
+        return float(sm.estimate(p.key_offset)[0]) if p.key_offset in known else float(p.reg.camera_time_offset_s)
+
+    def feed(batch, t):
         new: dict[int, object] = {}
-        batch = factors[lo:hi]
-        lo = hi
         fresh = sorted({int(q) for f in batch for q in f.factor.keys()} - known,
                        key=lambda q: {"r": 0, "h": 1}.get(chr(gtsam.Symbol(q).chr()), 2))
         for q in fresh:
             new[q] = init.value(q, new)
         known.update(fresh)
-        sm.add([f.factor for f in batch], new, t)
+        ids = sm.add([f.factor for f in batch], new, t)
+        for f, i in zip(batch, ids):
+            if f.family == "camera":
+                cam_ids[f.frame] = i
+
+    for k in range(K):
+        t = float(p.kt[k])
+        hi = int(np.searchsorted(ftimes, t, side="right"))
+        batch = factors[lo:hi]
+        lo = hi
+        feed(batch, t)
+        tau = tau_now()
+        end = cam_ptr
+        while end < len(cam_order) and cam.t[cam_order[end]] + tau <= t:
+            end += 1
+        if end > cam_ptr:
+            feed(camera_factors(p, tau, cfg.camera.kernel, frames=cam_order[cam_ptr:end]), t)
+            cam_ptr = end
         if t >= next_update or k == K - 1:
             next_update = t + wc.update_s
-            for q in sm.update(t) if k < K - 1 else []:
-                if q in root_k:
-                    yield emit(root_k[q])
+            if k < K - 1:
+                if not warmed:
+                    sm.update(t, marginalize=False)
+                    elapsed = t - float(p.kt[0])
+                    if elapsed >= wc.warmup_min_s:
+                        cov = sm.covariances([p.key_offset, p.key_head_camera])
+                        sigma = (float(np.sqrt(cov[0][0, 0])), float(np.sqrt(np.linalg.eigvalsh(cov[1][3:, 3:]).max()))) \
+                            if cov is not None else (np.inf, np.inf)
+                        if (sigma[0] <= wc.warmup_offset_sigma_s and sigma[1] <= wc.warmup_head_camera_sigma_m) \
+                                or elapsed >= wc.warmup_max_s:
+                            log.info("graph-window: calibrated after %.1f s (time offset sigma %.4f s, X^IC "
+                                     "translation sigma %.4f m)", elapsed, *sigma)
+                            # the localizations so far again at the calibrated offset, one solve to
+                            # convergence, then the stream
+                            frames = np.array(sorted(cam_ids))
+                            sm.remove([cam_ids.pop(int(j)) for j in frames])
+                            feed(camera_factors(p, tau_now(), cfg.camera.kernel, frames=frames), t)
+                            sm.update(t, lm=cfg.lm)
+                            warmed = True
+                            warm_at, warm_sigma = elapsed, sigma
+                else:
+                    sm.update(t)
+                while nxt < K and all(q in sm.final for q in own[nxt]):
+                    yield emit(nxt)
+                    nxt += 1
+                yield from objects_ready()
     sm.flush()
     for k in np.flatnonzero(~emitted):
         yield emit(int(k))
+    yield from objects_ready(final_only=False)
     if stats is not None:
         ut = np.array(sm.update_times) if sm.update_times else np.zeros(1)
         stats.update({"updates": len(sm.update_times), "update_ms_mean": float(1e3 * ut.mean()),
                       "update_ms_max": float(1e3 * ut.max()), "iterations": sm.iterations,
-                      "window_factors_end": len(sm.factors)})
+                      "window_factors_end": len(sm.factors), "warmup_s": warm_at,
+                      "warmup_sigmas": warm_sigma})
         stats["_smoother"] = sm
+
+
+def _own_keys(p: Problem) -> list[list[int]]:
+    """Per keyframe, the body's variables that belong to it alone (root, head, hand offsets): its
+    body estimate is emitted once all of them have left the window."""
+    own = [[int(p.root_keys[k]), int(p.head_keys[k])] for k in range(len(p.kf))]
+    for keys in p.offset_keys.values():
+        for k in np.flatnonzero(keys >= 0):
+            own[k].append(int(keys[k]))
+    return own
+
+
+def _hold_interactions(p: Problem, factors, last_use: dict[int, float], wc) -> None:
+    """Keep the keyframes of an interaction in the window until the object has been seen at rest
+    after it (its first anchor plus ``anchor_wait_s``), at most ``interaction_max_lag_s`` after
+    the interaction's end: while the object is unseen only that anchor can tell where it went."""
+    anchor_times: dict[int, list[float]] = {}
+    for f in factors:
+        if f.family == "anchor":
+            anchor_times.setdefault(int(f.factor.keys()[0]), []).append(f.time)
+    t = p.capture.body.t
+    for name, eps in p.episodes.items():
+        keys = p.object_keys[name]
+        for ep in eps:
+            t_end = float(t[ep.e])
+            k_end = int(np.searchsorted(p.kf, ep.e))
+            after = [x for x in anchor_times.get(int(keys[k_end]), []) if x >= t_end]
+            if not after:
+                continue
+            hold = min(min(after) + wc.anchor_wait_s, t_end + wc.interaction_max_lag_s)
+            inside = np.flatnonzero((p.kf >= ep.s) & (p.kf <= ep.e))
+            held = {int(p.root_keys[k]) for k in inside} | {int(p.head_keys[k]) for k in inside}
+            held |= {int(keys[k]) for k in inside if keys[k] != keys[k_end] and keys[k] != keys[inside[0]]}
+            for ik, dk in p.offset_keys.items():
+                held |= {int(dk[k]) for k in inside if dk[k] >= 0}
+            for q in held:
+                if q in last_use:
+                    last_use[q] = max(last_use[q], hold)
 
 
 def replace_lm(lm: LMConfig, iterations: int) -> LMConfig:
@@ -293,8 +443,8 @@ def solve_window(capture: Capture, cfg: GraphConfig) -> SolveResult:
     t1 = time.perf_counter()
     times["registration"] = t1 - t0
     p = build_problem(capture, cfg, reg)
-    cams = camera_factors(p, float(reg.camera_time_offset_s), cfg.camera.kernel)
-    if not cams:
+    n_cams = len(camera_factors(p, float(reg.camera_time_offset_s), cfg.camera.kernel))
+    if not n_cams:
         raise SolverError(f"{capture.path or capture.meta.name}/camera.npz: no gated camera localization falls "
                           f"inside the body recording at the registered time offset")
     t2 = time.perf_counter()
@@ -304,17 +454,18 @@ def solve_window(capture: Capture, cfg: GraphConfig) -> SolveResult:
     obj_kf = {name: np.zeros((K, 4, 4)) for name in p.object_keys}
     offs = {ik: np.zeros((K, 3)) for ik in p.offset_keys}
     run: dict = {}
-    for est in stream(p, p.factors + cams, cfg, run):
+    for est in stream(p, p.factors, cfg, run):
+        if isinstance(est, ObjectEstimate):
+            obj_kf[est.name][est.k] = est.T_world_object
+            continue
         root_kf[est.k] = est.root
-        for name, T in est.objects.items():
-            obj_kf[name][est.k] = T
         for ik, d in est.offsets.items():
             offs[ik][est.k] = d
     sm = run.pop("_smoother")
     t3 = time.perf_counter()
     times["solve"] = t3 - t2
     duration = float(capture.body.t[-1] - capture.body.t[0])
-    stats = {"keyframes": K, "variables": len(p.variables), "camera_factors": len(cams),
+    stats = {"keyframes": K, "variables": len(p.variables), "camera_factors": n_cams,
              "lag_s": cfg.window.lag_s, "update_s": cfg.window.update_s,
              "realtime_factor": duration / max(times["solve"], 1e-9),
              "registration": {"estimated": list(reg.estimated)}, **run}
