@@ -125,12 +125,15 @@ def test_window_emits_every_keyframe_once_in_order_after_the_lag(drag_chair):
 
 
 def test_window_latency_is_the_lag(drag_chair):
-    """A keyframe is emitted only after data at least ``lag_s`` newer has arrived."""
+    """A keyframe is emitted only after data at least ``lag_s`` newer has arrived, and, after the
+    warm-up and away from the interaction (held until the object is seen again), no later than
+    ``lag_s + update_s``."""
     cap = read_capture(drag_chair)
-    cfg = GraphConfig()
+    # a short warm-up and no hold after the interaction, so that most frames are "normal"
+    cfg = resolve(GraphConfig(), None, ["window.warmup_min_s=3", "window.warmup_offset_sigma_s=1",
+                                        "window.warmup_head_camera_sigma_m=1", "window.interaction_max_lag_s=0"])
     reg = register(cap, cfg.registration)
     p = build_problem(cap, cfg, reg)
-    cams = camera_factors(p, reg.camera_time_offset_s, cfg.camera.kernel)
     import hops_graph.graph_window as gw
 
     added = []
@@ -141,18 +144,24 @@ def test_window_latency_is_the_lag(drag_chair):
         return orig(self, factors, values, t)
 
     gw.FixedLagSmoother.add = spy
+    stats = {}
     try:
-        late = []
-        for est in stream(p, p.factors + cams, cfg):
+        late, kt = [], []
+        for est in stream(p, p.factors, cfg, stats):
             if not isinstance(est, ObjectEstimate):
                 late.append(added[-1] - est.t)
+                kt.append(est.t)
     finally:
         gw.FixedLagSmoother.add = orig
-    late = np.array(late)
-    tail = p.kt[-1] - p.kt >= cfg.window.lag_s + cfg.window.update_s + 0.2
-    body = late[tail[np.arange(len(late))]]
-    assert body.min() >= cfg.window.lag_s - 1e-9
-    assert body.max() <= cfg.window.lag_s + cfg.window.update_s + 0.2
+    late, kt = np.array(late), np.array(kt)
+    wc = cfg.window
+    assert stats["warmup_s"] is not None and stats["warmup_s"] >= wc.warmup_min_s
+    end = p.kt[-1] - wc.lag_s - wc.update_s - 0.2
+    c = cap.contacts[0]
+    normal = (kt > p.kt[0] + stats["warmup_s"]) & (kt < end) & ((kt < c.start) | (kt > c.end))
+    assert late[kt < end].min() >= wc.lag_s - 1e-9
+    assert normal.sum() > 20
+    assert late[normal].max() <= wc.lag_s + wc.update_s + 0.2
 
 
 def test_fixed_lag_smoother_matches_the_batch_on_a_linear_chain():
