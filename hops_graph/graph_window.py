@@ -179,7 +179,7 @@ class FixedLagSmoother:
             lin = sub.linearize(self.values)
             order = gtsam.Ordering()
             for k in keys:
-                if k in self.key_factors:
+                if self.key_factors.get(k):
                     order.push_back(k)
             _, rest = lin.eliminatePartialSequential(order)
         for i in ids:
