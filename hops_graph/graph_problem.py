@@ -20,6 +20,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 
+import gtsam  # noqa: F401  (loaded with the solver, not on its clock)
 import numpy as np
 import sklearn.cluster  # noqa: F401  (DBSCAN of the anchors: loaded with the solver, not on its clock)
 
