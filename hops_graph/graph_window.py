@@ -437,6 +437,9 @@ def replace_lm(lm: LMConfig, iterations: int) -> LMConfig:
 
 def solve_window(capture: Capture, cfg: GraphConfig) -> SolveResult:
     check_inputs(capture, cfg)
+    if cfg.covariance:
+        log.warning("graph-window: covariance=true is computed by the batch solver only (--solver graph); "
+                    "the window's result has no object covariance")
     times: dict[str, float] = {}
     t0 = time.perf_counter()
     reg = register(capture, cfg.registration)
