@@ -163,3 +163,38 @@ def test_notebook_executes_on_the_quick_suite(tmp_path, monkeypatch):
     for solver in ("hps", "hps-vol", "hops"):
         assert f"<td>{solver}</td><td>3</td><td>0</td>" in html
     assert sum("image/png" in o.get("data", {}) for o in outputs) >= 2
+
+
+@pytest.mark.skipif(not (REAL / "aria_mps_sample/closed_loop_trajectory.csv").exists()
+                    or not (REAL / "tum_fr2_desk/fr2_desk_groundtruth.txt").exists(),
+                    reason=f"real data absent: {REAL}")
+def test_graph_corrects_drift_on_real_head_paths(tmp_path):
+    """The graph's path solver on the real Aria and TUM head paths (seeded drift and camera):
+    better than the authors' F_tr run to convergence, and under 3 cm."""
+    from hops_graph.bench.drift import run_drift_cases
+
+    rows = run_drift_cases(tmp_path, methods=["ftr-converged", "graph"], seed=0)
+    by = {(r["dataset"], r["method"]): r for r in rows}
+    for ds in ("aria_mps_sample", "tum_fr2_desk"):
+        g, f = by[(ds, "graph")], by[(ds, "ftr-converged")]
+        assert g["status"] == "ok", g["message"]
+        assert g["ate_bent_m"] < f["ate_bent_m"] and g["ate_bent_m"] < 0.03, (ds, g["ate_bent_m"], f["ate_bent_m"])
+
+
+def test_graph_path_on_a_drifted_circle():
+    from hops_graph.graph_path import bend_path_graph
+
+    rng = np.random.default_rng(0)
+    t = np.arange(0, 40.0, 1 / 60.0)
+    truth = np.column_stack([3 * np.cos(0.2 * t), 3 * np.sin(0.2 * t)])
+    yaw = np.cumsum(rng.normal(scale=0.002, size=len(t)))
+    d = np.diff(truth, axis=0, prepend=truth[:1])
+    c, s = np.cos(yaw), np.sin(yaw)
+    drifted = np.cumsum(np.column_stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]]), axis=0) + truth[0]
+    ctrl = np.full_like(truth, np.nan)
+    ctrl[::2] = truth[::2] + rng.normal(scale=0.03, size=truth[::2].shape)
+    ctrl[10::50] += 2.0  # outliers
+    out = bend_path_graph(drifted, ctrl)
+    err0 = np.sqrt(((drifted - truth) ** 2).sum(1).mean())
+    err = np.sqrt(((out - truth) ** 2).sum(1).mean())
+    assert err0 > 0.2 and err < 0.03, (err0, err)

@@ -24,7 +24,7 @@ random direction. Each gets a match confidence (inliers uniform in [0.35, 1], ou
 passes, and some inliers are dropped.
 
 Methods (:data:`BENDING_METHODS`, name -> ``function(points_xy (N,2), control_xy (N,2) with NaN
-rows) -> bent_xy (N,2)``; :func:`register_method` adds one, e.g. a later ``"graph"`` solver):
+rows) -> bent_xy (N,2)``; :func:`register_method` adds one):
 
 - ``ftr-authors``: :func:`~hops_graph.bending.bend_trajectory` ``mode="authors"`` with the
   authors' defaults (Adam, lr 1e-4, 1000 steps, lambda 1e3, tape anchored at the world origin);
@@ -34,6 +34,9 @@ rows) -> bent_xy (N,2)``; :func:`register_method` adds one, e.g. a later ``"grap
   authors' budget ends, 0.21 m); lambda 10 lets the tape follow the camera through the drift
   while the unsquared distance term keeps the passing outliers from dragging it. Measured: TUM
   converges in 574 steps (4 s at 5962 points), Aria in well under 100; the cap only guards.
+- ``graph``: the factor graph's head path alone (:func:`hops_graph.graph_path.bend_path_graph`):
+  IMU and curvature factors along the drifting path, a robust position prior per control point,
+  Huber then Cauchy, with the graph's default noise models.
 
 :func:`run_drift_cases` writes ``drift.csv`` (one row per dataset and method) and ``drift.md``.
 Datasets whose files are absent are logged and returned as rows with ``status="skipped"``.
@@ -97,7 +100,14 @@ def _ftr_converged(points_xy: np.ndarray, control_xy: np.ndarray) -> np.ndarray:
     return bend_trajectory(points_xy, control_xy, mode="converged", lam=10.0, iterations=1000)
 
 
-BENDING_METHODS: dict[str, BendFn] = {"ftr-authors": _ftr_authors, "ftr-converged": _ftr_converged}
+def _graph(points_xy: np.ndarray, control_xy: np.ndarray) -> np.ndarray:
+    from ..graph_path import bend_path_graph
+
+    return bend_path_graph(points_xy, control_xy)
+
+
+BENDING_METHODS: dict[str, BendFn] = {"ftr-authors": _ftr_authors, "ftr-converged": _ftr_converged,
+                                      "graph": _graph}
 
 
 def register_method(name: str, fn: BendFn) -> None:
