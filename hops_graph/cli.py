@@ -62,14 +62,16 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(format_summary(summarize_capture(cap)))
     print(f"simulated in {res.truth_s + res.sensors_s:.1f} s; the capture passes validation.\n")
     keys = ("head_ate_m", "mpjpe_cm", "e_obj_cm", "contact_gap_cm", "obj_end_pos_cm", "obj_end_rot_deg")
-    print(f"{'solver':8s} " + " ".join(f"{k:>15s}" for k in keys) + f" {'run time s':>11s}")
-    for solver in args.solvers.split(","):
+    solvers = [x for x in args.solvers.split(",") if x]
+    w = max(8, *(len(x) for x in solvers))
+    print(f"{'solver':{w}s} " + " ".join(f"{k:>15s}" for k in keys) + f" {'run time s':>11s}")
+    for solver in solvers:
         r = run_to_folder(cap_dir, solver, out / solver)
         m = r.metrics["overall"]
         vals = " ".join(f"{m[k]:15.3f}" if isinstance(m.get(k), (int, float)) else f"{'-':>15s}" for k in keys)
-        print(f"{solver:8s} {vals} {r.runtime_s:11.1f}")
+        print(f"{solver:{w}s} {vals} {r.runtime_s:11.1f}")
     print(f"\nresults in {out}/<solver>/ (trajectory.npz, TUM files, config.toml, metrics.json)")
-    print(f"next: hops-graph run {cap_dir} --solver hops --set head_tape.lam=10 --out my-result")
+    print(f"next: hops-graph run {cap_dir} --solver graph --set camera.kernel=huber --out my-result")
     return 0
 
 
