@@ -101,6 +101,11 @@ class CameraStream:
         return self.valid & (self.confidence >= gate)
 
 
+def empty_camera() -> CameraStream:
+    """The camera stream of a capture without ``camera.npz``: no frame."""
+    return CameraStream(np.zeros(0), np.zeros((0, 4, 4)), np.zeros(0))
+
+
 @dataclass
 class ObjectLocalizations:
     """Visual localizations of one object in W: ``objects/<name>/localizations.npz``."""
@@ -738,8 +743,11 @@ def read_capture(path: str | Path, load_gt: bool = True) -> Capture:
             _fail(root / "meta.json", f"names joint '{joint}', which body.npz does not have",
                   key=f"body_roles.{role}")
     cpath = root / "camera.npz"
-    t, T, c = _parse_pose_stream(_load_npz(cpath), cpath, "T_world_camera")
-    camera = CameraStream(t, T, c)
+    if cpath.exists():
+        t, T, c = _parse_pose_stream(_load_npz(cpath), cpath, "T_world_camera")
+        camera = CameraStream(t, T, c)
+    else:  # a capture without head-camera localizations (an import of IMU data alone)
+        camera = empty_camera()
     objects = {}
     odir = root / "objects"
     if odir.is_dir():
@@ -833,9 +841,10 @@ def _write_tree(cap: Capture, tmp: Path, gt_points: dict[int, np.ndarray] | None
     meta.update({k: v for k, v in cap.meta.extra.items() if k not in meta})
     _write_json(tmp / "meta.json", meta)
     np.savez(tmp / "body.npz", **_body_to_npz(cap.body))
-    np.savez(tmp / "camera.npz", t=np.asarray(cap.camera.t, np.float64),
-             T_world_camera=np.asarray(cap.camera.T_world_camera, np.float64),
-             confidence=np.asarray(cap.camera.confidence, np.float64))
+    if len(cap.camera.t):
+        np.savez(tmp / "camera.npz", t=np.asarray(cap.camera.t, np.float64),
+                 T_world_camera=np.asarray(cap.camera.T_world_camera, np.float64),
+                 confidence=np.asarray(cap.camera.confidence, np.float64))
     contacts = {"intervals": [{"object": c.object, "start": float(c.start), "end": float(c.end),
                                "hands": c.hands} for c in cap.contacts]}
     _write_json(tmp / "contacts.json", contacts)

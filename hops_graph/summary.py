@@ -150,12 +150,16 @@ def format_summary(s: CaptureSummary) -> str:
         f"body     {s.body_frames} frames, {s.body_duration_s:.2f} s at {_rate(s.body_rate_hz)}, "
         f"{s.n_joints} joints",
         f"         roles: {roles}",
-        f"camera   {s.camera_frames} frames, {s.camera_duration_s:.2f} s at {_rate(s.camera_rate_hz)} "
-        f"(camera clock from {s.camera_start_s:.3f} s)",
-        f"         {s.camera_localized} localized ({_pct(s.camera_localized, s.camera_frames)}), "
-        f"{s.camera_gated} pass the {s.confidence_gate:g} gate ({_pct(s.camera_gated, s.camera_frames)})",
-        f"objects  {len(s.objects)}",
     ]
+    if s.camera_frames:
+        lines += [
+            f"camera   {s.camera_frames} frames, {s.camera_duration_s:.2f} s at {_rate(s.camera_rate_hz)} "
+            f"(camera clock from {s.camera_start_s:.3f} s)",
+            f"         {s.camera_localized} localized ({_pct(s.camera_localized, s.camera_frames)}), "
+            f"{s.camera_gated} pass the {s.confidence_gate:g} gate ({_pct(s.camera_gated, s.camera_frames)})"]
+    else:
+        lines.append("camera   none (no camera.npz): solving needs head-camera localizations")
+    lines.append(f"objects  {len(s.objects)}")
     for o in s.objects[:MAX_LISTED]:
         faces = f", {o.model_faces} faces" if o.model_faces else " (points)"
         model = f"{o.model_vertices} vertices{faces}"

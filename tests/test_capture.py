@@ -220,11 +220,29 @@ def test_writer_rejects_object_names_that_are_not_folder_names(tmp_path):
 
 
 # ----------------------------------------------------------------------------- faults: files
-@pytest.mark.parametrize("file", ["meta.json", "body.npz", "camera.npz", "contacts.json",
+@pytest.mark.parametrize("file", ["meta.json", "body.npz", "contacts.json",
                                   f"{BOX}/object.json", f"{BOX}/localizations.npz", f"{BOX}/model.ply"])
 def test_missing_required_file(tiny_capture, file):
     (tiny_capture / file).unlink()
     expect_fault(tiny_capture, file, match="missing")
+
+
+def test_capture_without_camera_is_valid_and_solvers_say_what_they_need(tiny_capture, tmp_path):
+    import subprocess
+    import sys
+
+    (tiny_capture / "camera.npz").unlink()
+    cap = read_capture(tiny_capture)
+    assert len(cap.camera.t) == 0 and cap.camera.gated().sum() == 0
+    write_capture(cap, tmp_path / "copy")
+    assert not (tmp_path / "copy" / "camera.npz").exists()
+    r = subprocess.run([sys.executable, "-m", "hops_graph.cli", "validate", str(tiny_capture)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0 and "camera   none" in r.stdout
+    for solver in ("hops", "graph"):
+        r = subprocess.run([sys.executable, "-m", "hops_graph.cli", "run", str(tiny_capture), "--solver", solver,
+                            "--out", str(tmp_path / solver)], capture_output=True, text=True)
+        assert r.returncode == 2 and "camera.npz" in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
 def test_model_file_named_in_object_json_is_missing(tiny_capture):
