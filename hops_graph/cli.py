@@ -37,8 +37,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from .summary import format_summary, summarize_capture
 
     cfg = _sim_config(args)
+    if args.truth and args.motion:
+        from .errors import ConfigError
+
+        raise ConfigError("--truth and --motion drive the body in two ways; give one of them")
     res = simulate_to_folder(args.out, args.scenario, args.seed, cfg, motion_bvh=args.motion,
-                             overwrite=args.force)
+                             overwrite=args.force, head_truth=args.truth)
     if not args.quiet:
         print(format_summary(summarize_capture(read_capture(args.out))))
         print(f"wrote {args.out} (truth {res.truth_s:.1f} s, sensors {res.sensors_s:.1f} s)")
@@ -165,6 +169,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0, help="random seed (same seed, same capture)")
     s.add_argument("--out", required=True, help="capture folder to write")
     s.add_argument("--motion", default=None, metavar="FILE.bvh", help="drive the body with a real BVH clip")
+    s.add_argument("--truth", default=None, metavar="aria:PATH|tum:PATH",
+                   help="the head follows a real recorded trajectory (Aria closed loop, TUM file); a body "
+                        "is fitted under it and pushes a cart on the path")
     s.add_argument("--config", default=None, metavar="FILE", help="TOML file of simulator settings")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override one setting, e.g. sensors.camera.outlier_fraction=0.3 (repeatable)")

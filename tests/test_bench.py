@@ -65,12 +65,14 @@ def test_suites_hold_the_documented_captures(tmp_path):
     assert {s.scenario for s in suite("quick")} == {"drag-chair", "push-table", "open-door"}
     from hops_graph.sim import SCENARIOS
 
-    specs, skipped = suite_with_skips("standard", bvh_dir=tmp_path)  # an empty folder: both clips skipped
+    # an empty folder: both clips and both real head recordings (looked up beside it) skipped
+    specs, skipped = suite_with_skips("standard", bvh_dir=tmp_path / "cmu")
     assert [(s.scenario, s.seed) for s in specs] == [(sc, k) for sc in SCENARIOS for k in (0, 1, 2)]
-    assert len(skipped) == 2 and all("absent" in s for s in skipped)
-    (tmp_path / "81_07.bvh").write_text("HIERARCHY\n")
-    specs, skipped = suite_with_skips("standard", bvh_dir=tmp_path)
-    assert specs[-1].motion_bvh == str(tmp_path / "81_07.bvh") and len(skipped) == 1
+    assert len(skipped) == 4 and all("absent" in s for s in skipped)
+    (tmp_path / "cmu").mkdir()
+    (tmp_path / "cmu" / "81_07.bvh").write_text("HIERARCHY\n")
+    specs, skipped = suite_with_skips("standard", bvh_dir=tmp_path / "cmu")
+    assert specs[-1].motion_bvh == str(tmp_path / "cmu" / "81_07.bvh") and len(skipped) == 3
     assert len({s.name for s in suite("standard")}) == len(suite("standard"))
     with pytest.raises(ConfigError, match="unknown benchmark suite 'nope'"):
         suite("nope")

@@ -11,8 +11,11 @@ drives the body, simulator overrides as ``key=value`` strings, the same dotted k
 - ``standard``: every simulator scenario (:data:`hops_graph.sim.SCENARIOS`) at seeds 0, 1 and 2,
   plus the CMU clips ``81_07.bvh`` (pull a heavy object) and ``35_01.bvh`` (a walk) at seed 0
   from ``../shared/data/real/cmu_mocap`` beside the project root, each skipped with a logged
-  reason where absent. A BVH-driven capture may hold no object localization (the object never
-  gets 1.5 m from the camera); solvers then fail on it, and the runner records the failure.
+  reason where absent, and two real-motion captures whose head follows a real recording
+  (:mod:`hops_graph.sim.head_truth`: the Project Aria sample's closed loop and TUM fr2/desk's
+  motion capture, :data:`STANDARD_HEAD`), skipped likewise. A BVH-driven capture may hold no
+  object localization (the object never gets 1.5 m from the camera); solvers then fail on it,
+  and the runner records the failure.
 
 :func:`ensure_capture` simulates a spec into ``cache_dir/<spec.name>`` and stores the spec's
 digest there (``.bench-spec.json``); a later call with the same spec reuses the folder, a changed
@@ -56,7 +59,8 @@ class CaptureSpec:
     ``name`` names the capture (its cache folder and its rows in the report); ``scenario`` one of
     :data:`hops_graph.sim.SCENARIOS`; ``seed`` the simulator seed; ``motion_bvh`` a BVH clip that
     drives the body (absolute path, or None); ``sim_overrides`` simulator config overrides,
-    ``"section.key=value"`` strings applied over :class:`hops_graph.sim.SimConfig` defaults.
+    ``"section.key=value"`` strings applied over :class:`hops_graph.sim.SimConfig` defaults;
+    ``head_truth`` a real head trajectory that drives the truth (``"aria:PATH"``/``"tum:PATH"``).
     """
 
     name: str
@@ -64,6 +68,7 @@ class CaptureSpec:
     seed: int = 0
     motion_bvh: str | None = None
     sim_overrides: tuple[str, ...] = ()
+    head_truth: str | None = None
 
     def sim_config(self):
         """The resolved :class:`hops_graph.sim.SimConfig` (defaults, then ``sim_overrides``)."""
@@ -77,12 +82,29 @@ class CaptureSpec:
         h = hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode())
         if self.motion_bvh is not None and Path(self.motion_bvh).is_file():
             h.update(Path(self.motion_bvh).read_bytes())
+        if self.head_truth is not None:
+            src = Path(self.head_truth.partition(":")[2])
+            src = src / "closed_loop_trajectory.csv" if src.is_dir() else src
+            if src.is_file():
+                h.update(src.read_bytes())
         return h.hexdigest()
 
 
 def project_root() -> Path:
     """The folder that holds the ``hops_graph`` package (the repository root when installed editable)."""
     return Path(__file__).resolve().parents[2]
+
+
+def default_real_dir() -> Path:
+    """``../shared/data/real`` relative to the project root."""
+    return (project_root() / ".." / "shared" / "data" / "real").resolve()
+
+
+#: Real head trajectories of the ``standard`` suite: (capture name, kind, path under the real-data folder).
+STANDARD_HEAD: tuple[tuple[str, str, str], ...] = (
+    ("aria-walk-s0", "aria", "aria_mps_sample"),
+    ("tum-fr2desk-s0", "tum", "tum_fr2_desk/fr2_desk_groundtruth.txt"),
+)
 
 
 def default_bvh_dir() -> Path:
@@ -114,6 +136,15 @@ def suite_with_skips(name: str, bvh_dir: str | Path | None = None) -> tuple[list
                 reason = f"{fname}: skipped, the clip is absent ({path} not found)"
                 log.warning("suite standard: %s", reason)
                 skipped.append(reason)
+        real = folder.parent
+        for cname, kind, rel in STANDARD_HEAD:
+            path = real / rel
+            if path.exists():
+                specs.append(CaptureSpec(cname, BVH_SCENARIO, 0, head_truth=f"{kind}:{path}"))
+            else:
+                reason = f"{cname}: skipped, the recording is absent ({path} not found)"
+                log.warning("suite standard: %s", reason)
+                skipped.append(reason)
         return specs, skipped
     raise ConfigError(f"unknown benchmark suite '{name}' (known: {', '.join(SUITES)})")
 
@@ -143,6 +174,6 @@ def ensure_capture(spec: CaptureSpec, cache_dir: str | Path) -> Path:
              f", motion {Path(spec.motion_bvh).name}" if spec.motion_bvh else "", folder)
     folder.parent.mkdir(parents=True, exist_ok=True)
     simulate_to_folder(folder, spec.scenario, spec.seed, spec.sim_config(), motion_bvh=spec.motion_bvh,
-                       overwrite=True)
+                       overwrite=True, head_truth=spec.head_truth)
     (folder / SPEC_FILE).write_text(json.dumps({"digest": digest, "spec": asdict(spec)}, indent=2))
     return folder

@@ -43,11 +43,19 @@ class SimResult:
 
 
 def simulate(scenario: str = DEFAULT_SCENARIO, seed: int = 0, config: SimConfig | None = None,
-             motion_bvh: str | Path | None = None) -> SimResult:
-    """Simulate ``scenario`` with ``seed``; ``motion_bvh`` drives the body with a real BVH clip."""
+             motion_bvh: str | Path | None = None, head_truth: str | None = None) -> SimResult:
+    """Simulate ``scenario`` with ``seed``; ``motion_bvh`` drives the body with a real BVH clip;
+    ``head_truth`` (``"aria:PATH"`` or ``"tum:PATH"``) makes the head follow a real recorded
+    trajectory (:mod:`.head_truth`; the scenario then only names nothing: the interaction is a
+    pushed cart)."""
     config = config or SimConfig()
     t0 = time.perf_counter()
-    truth = build_truth(scenario, seed, config.scenario, motion_bvh=motion_bvh)
+    if head_truth is not None:
+        from .head_truth import build_head_truth
+
+        truth = build_head_truth(head_truth, seed, config.scenario)
+    else:
+        truth = build_truth(scenario, seed, config.scenario, motion_bvh=motion_bvh)
     t1 = time.perf_counter()
     # the sensors draw from a stream of their own, so changing a truth option keeps sensor noise
     capture, points = simulate_sensors(truth, seed, config.sensors)
@@ -59,8 +67,8 @@ def simulate(scenario: str = DEFAULT_SCENARIO, seed: int = 0, config: SimConfig 
 
 def simulate_to_folder(out: str | Path, scenario: str = DEFAULT_SCENARIO, seed: int = 0,
                        config: SimConfig | None = None, motion_bvh: str | Path | None = None,
-                       overwrite: bool = False) -> SimResult:
+                       overwrite: bool = False, head_truth: str | None = None) -> SimResult:
     """:func:`simulate`, then write the capture folder ``out`` (atomically)."""
-    res = simulate(scenario, seed, config, motion_bvh)
+    res = simulate(scenario, seed, config, motion_bvh, head_truth)
     write_capture(res.capture, out, overwrite=overwrite, gt_points=res.gt_points)
     return res
