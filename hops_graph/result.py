@@ -112,7 +112,7 @@ def write_json(path: str | Path, data: dict) -> None:
 def write_tum(path: str | Path, t: np.ndarray, T: np.ndarray) -> None:
     """A TUM trajectory file ``timestamp tx ty tz qx qy qz qw`` (evo reads it)."""
     rows = pose_to_tum(t, T)
-    np.savetxt(path, rows, fmt="%.9f", header="timestamp tx ty tz qx qy qz qw")
+    np.savetxt(path, rows, fmt="%.17g", header="timestamp tx ty tz qx qy qz qw")  # exact round trips
 
 
 def write_result(res: SolveResult, out: str | Path, overwrite: bool = True) -> Path:
