@@ -108,6 +108,60 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_opts(items: list[str]) -> dict:
+    """``key=value`` strings -> a dict; numbers and true/false are converted."""
+    from .errors import ConfigError
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--opt expects key=value, got {item!r}")
+        low = value.lower()
+        if low in ("true", "false"):
+            out[key] = low == "true"
+            continue
+        for cast in (int, float):
+            try:
+                out[key] = cast(value)
+                break
+            except ValueError:
+                continue
+        else:
+            out[key] = value
+    return out
+
+
+def _cmd_import(args: argparse.Namespace) -> int:
+    from .io.importers import import_capture
+
+    opts = _parse_opts(args.opt)
+    for name in ("body", "rate_hz", "camera_rate_hz", "up", "model", "name"):
+        v = getattr(args, name, None)
+        if v is not None:
+            opts[name] = v
+    rep = import_capture(args.kind, args.sources, args.out, overwrite=args.force, **opts)
+    for stream, what in rep.streams.items():
+        print(f"{stream:10s} {what}")
+    for line in rep.missing:
+        print(f"missing    {line}")
+    print(f"wrote {rep.path}")
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .io.exporters import export_result
+
+    frames = [int(x) for x in args.frames.split(",")] if args.frames else None
+    out = Path(args.out) if args.out else Path(args.result) / f"export-{args.to}"
+    files = export_result(args.result, args.to, out, frames=frames, capture=args.capture, overwrite=args.force)
+    for f in files:
+        print(f)
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -189,6 +243,39 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override one setting, e.g. head_tape.mode=converged (repeatable)")
     s.set_defaults(func=_cmd_run)
+
+    s = sub.add_parser("import", help="assemble a capture from recordings in other formats",
+                       description="hops-graph import KIND SOURCE... --out CAPTURE: kinds hps (IMU pickle, camera "
+                                   "JSON, scene cloud), ireplica (anchor and motion JSON), aria (MPS CSVs), tum "
+                                   "(TUM trajectory as camera stream), bvh, amass (npz). Says which streams the "
+                                   "sources lack; a capture without camera is valid, solving it is not.")
+    s.add_argument("kind", help="hps, ireplica, aria, tum, bvh or amass")
+    s.add_argument("sources", nargs="+", help="source files or folders")
+    s.add_argument("--out", required=True, help="capture folder to write")
+    s.add_argument("--body", default=None, help="body motion file (bvh or amass npz) for kinds without one")
+    s.add_argument("--rate-hz", dest="rate_hz", type=float, default=None, help="body rate of the source, Hz")
+    s.add_argument("--camera-rate-hz", dest="camera_rate_hz", type=float, default=None,
+                   help="camera localization rate of the source, Hz")
+    s.add_argument("--up", default=None, choices=("y", "z"), help="the source's up axis")
+    s.add_argument("--model", default=None, help="object model file (mesh or points) for object sources")
+    s.add_argument("--name", default=None, help="capture name (default: the output folder's name)")
+    s.add_argument("--opt", action="append", default=[], metavar="KEY=VALUE",
+                   help="any other importer option (see hops_graph.io.importers), repeatable")
+    s.add_argument("--force", action="store_true", help="replace the output folder if it exists")
+    s.set_defaults(func=_cmd_import)
+
+    s = sub.add_parser("export", help="write a result in standard formats: tum, bvh, ply, ireplica",
+                       description="hops-graph export RESULT --to tum|bvh|ply|ireplica [--out DIR]: TUM files of "
+                                   "head, root and objects (evo reads them), a BVH of the refined body (Blender, "
+                                   "game engines), PLY of the objects and body at chosen frames, iReplica JSON of "
+                                   "per-frame object poses.")
+    s.add_argument("result", help="result folder")
+    s.add_argument("--to", required=True, help="tum, bvh, ply or ireplica")
+    s.add_argument("--out", default=None, help="output folder (default RESULT/export-FORMAT)")
+    s.add_argument("--frames", default=None, help="ply: comma-separated body frames")
+    s.add_argument("--capture", default=None, help="the capture (object models; default: the one the result names)")
+    s.add_argument("--force", action="store_true", help="replace existing files")
+    s.set_defaults(func=_cmd_export)
 
     s = sub.add_parser("evaluate", help="recompute metrics.json of a result folder against a capture")
     s.add_argument("result", help="result folder")

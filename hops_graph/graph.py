@@ -25,7 +25,7 @@ import numpy as np
 
 from .capture import BodyStream, Capture
 from .errors import SolverError
-from .geometry import interpolate_poses, make_pose, matrix_to_rotvec
+from .geometry import interpolate_poses, matrix_to_rotvec
 from .graph_config import GraphConfig
 from .graph_problem import FAMILIES, Problem, build_problem, camera_factors, se3_interpolate
 from .kinematics import forward_kinematics

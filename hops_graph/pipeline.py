@@ -48,6 +48,8 @@ def run_to_folder(capture: str | Path, solver_name: str, out: str | Path,
     """``hops-graph run``: solve, evaluate, write the result folder ``out``."""
     cfg = resolve_solver_config(solver_name, config_file, sets)
     res = solve(capture, solver_name, cfg)
+    if isinstance(capture, (str, Path)):
+        res.stats["capture_path"] = str(Path(capture).resolve())  # for export (object models)
     write_result(res, out)
     return res
 
