@@ -74,3 +74,32 @@ def test_ireplica_export_then_import(result, drag_chair, tmp_path):
 
     _rot_close(rotvec_to_matrix(cap.body.local_rotvec), rotvec_to_matrix(res.body.local_rotvec))
     np.testing.assert_allclose(cap.body.root_translation, res.body.root_translation, atol=1e-9)
+
+
+def test_cli_import_refuses_a_planted_pickle_and_export_writes(result, tmp_path):
+    import pickle
+    import subprocess
+    import sys
+
+    marker = tmp_path / "pwned"
+
+    class Evil:
+        def __reduce__(self):
+            import os
+
+            return (os.system, (f"touch {marker}",))
+
+    bad = tmp_path / "imu.pkl"
+    bad.write_bytes(pickle.dumps({"poses": Evil()}))
+    r = subprocess.run([sys.executable, "-m", "hops_graph.cli", "import", "hps", str(bad), "--out",
+                        str(tmp_path / "cap")], capture_output=True, text=True)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "system'" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert not marker.exists() and not (tmp_path / "cap").exists()
+    r = subprocess.run([sys.executable, "-m", "hops_graph.cli", "export", str(result), "--to", "bvh", "--out",
+                        str(tmp_path / "ex")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "ex" / "body.bvh").is_file()
+    r = subprocess.run([sys.executable, "-m", "hops_graph.cli", "export", str(result), "--to", "obj", "--out",
+                        str(tmp_path / "ex2")], capture_output=True, text=True)
+    assert r.returncode == 2 and "Traceback" not in r.stderr

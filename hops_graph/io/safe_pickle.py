@@ -73,7 +73,7 @@ def load_pickle(path: str | Path) -> Any:
             with open(path, "rb") as f:
                 return RestrictedUnpickler(f, encoding=encoding).load()
         except _Refused as e:
-            log.warning("%s: refused global %s.%s", path, e.module, e.name)
+            log.debug("%s: refused global %s.%s", path, e.module, e.name)
             raise CaptureError(path, f"refuses to load '{e.module}.{e.name}': only numpy arrays "
                                      "and builtin containers are allowed") from None
         except UnicodeDecodeError:
