@@ -27,16 +27,14 @@ How the body is fitted (the recording holds only the head):
 """
 from __future__ import annotations
 
-import csv
-import gzip
 import logging
 from pathlib import Path
 
 import numpy as np
 from scipy import ndimage
 
-from ..capture import ContactInterval, Hinge  # noqa: F401  (Hinge: format of ObjectTruth)
-from ..errors import CaptureError, ConfigError
+from ..capture import ContactInterval
+from ..errors import ConfigError
 from ..geometry import interpolate_poses, make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix
 from ..kinematics import forward_kinematics_matrices
 from ..skeleton import default_skeleton
@@ -68,71 +66,25 @@ def cart_spec() -> ObjectSpec:
 
 
 # ----------------------------------------------------------------------------- readers
-def _aria_file(path: Path) -> Path:
-    return path / "closed_loop_trajectory.csv" if path.is_dir() else path
-
-
 def read_aria_trajectory(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """Times (s), poses T_world_device (N,4,4) of an Aria closed loop, and the scene points of
-    ``global_points.csv.gz`` beside it (P,3) or None."""
-    f = _aria_file(Path(path))
-    if not f.is_file():
-        raise CaptureError(f, "no such Aria closed-loop trajectory file")
-    cols = ("tracking_timestamp_us", "tx_world_device", "ty_world_device", "tz_world_device",
-            "qx_world_device", "qy_world_device", "qz_world_device", "qw_world_device")
-    rows = []
-    with open(f, newline="") as fh:
-        reader = csv.DictReader(fh)
-        missing = [c for c in cols if c not in (reader.fieldnames or [])]
-        if missing:
-            raise CaptureError(f, f"lacks the column(s) {', '.join(missing)}", key="line 1")
-        for i, row in enumerate(reader, start=2):
-            try:
-                rows.append([float(row[c]) for c in cols])
-            except (TypeError, ValueError):
-                raise CaptureError(f, "holds a value that is not a number", key=f"line {i}") from None
-    a = np.array(rows)
-    if len(a) < 2:
-        raise CaptureError(f, "holds fewer than two poses")
-    from scipy.spatial.transform import Rotation
+    """Times (s), poses T_world_device (N,4,4) of an Aria closed loop (a file, or the MPS folder
+    holding ``closed_loop_trajectory.csv``), and the scene points of ``global_points.csv.gz``
+    beside it (P,3) or None (the importers' readers, :mod:`hops_graph.io.importers`)."""
+    from ..io.importers import read_aria_points
+    from ..io.importers import read_aria_trajectory as read_csv
 
-    T = make_pose(Rotation.from_quat(a[:, 4:8]).as_matrix(), a[:, 1:4])
-    pts = None
+    path = Path(path)
+    f = path / "closed_loop_trajectory.csv" if path.is_dir() else path
+    t, T = read_csv(f)
     g = f.parent / "global_points.csv.gz"
-    if g.is_file():
-        with gzip.open(g, "rt", newline="") as fh:
-            reader = csv.DictReader(fh)
-            pts = np.array([[float(r["px_world"]), float(r["py_world"]), float(r["pz_world"])] for r in reader])
-    return a[:, 0] * 1e-6, T, pts
+    return t, T, (read_aria_points(g) if g.is_file() else None)
 
 
 def read_tum_trajectory(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Times (s) and poses (N,4,4) of a TUM trajectory file."""
-    f = Path(path)
-    if not f.is_file():
-        raise CaptureError(f, "no such TUM trajectory file")
-    rows = []
-    for i, line in enumerate(f.read_text().splitlines(), start=1):
-        s = line.strip()
-        if not s or s.startswith("#"):
-            continue
-        parts = s.split()
-        if len(parts) != 8:
-            raise CaptureError(f, f"has {len(parts)} columns, expected 8 (timestamp tx ty tz qx qy qz qw)",
-                               key=f"line {i}")
-        try:
-            rows.append([float(x) for x in parts])
-        except ValueError:
-            raise CaptureError(f, "holds a value that is not a number", key=f"line {i}") from None
-    a = np.array(rows)
-    if len(a) < 2:
-        raise CaptureError(f, "holds fewer than two poses")
-    order = np.argsort(a[:, 0], kind="stable")
-    a = a[order]
-    keep = np.concatenate([[True], np.diff(a[:, 0]) > 0])
-    from scipy.spatial.transform import Rotation
+    """Times (s) and poses (N,4,4) of a TUM trajectory file (:func:`hops_graph.io.importers.read_tum`)."""
+    from ..io.importers import read_tum
 
-    return a[keep, 0], make_pose(Rotation.from_quat(a[keep, 4:8]).as_matrix(), a[keep, 1:4])
+    return read_tum(path)
 
 
 def parse_truth_spec(spec: str) -> tuple[str, Path]:
