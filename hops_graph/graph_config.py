@@ -164,7 +164,7 @@ class WindowConfig:
     anchor_wait_s: float = 1.0
     interaction_max_lag_s: float = 30.0
     warmup_min_s: float = 10.0
-    warmup_max_s: float = 60.0
+    warmup_max_s: float = 20.0
     warmup_offset_sigma_s: float = 0.01
     warmup_head_camera_sigma_m: float = 0.025
 
