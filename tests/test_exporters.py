@@ -319,8 +319,11 @@ def test_export_ireplica(demo, tmp_path):
 
 def test_export_ireplica_of_a_solver_result(chair, tmp_path):
     res = read_result(chair)
-    (f,) = exporters.export_result(chair, "ireplica", tmp_path)  # no capture: no hinge needed
-    doc = json.loads(f.read_text())
+    files = exporters.export_result(chair, "ireplica", tmp_path)  # no capture: no hinge needed
+    assert sorted(p.name for p in files) == ["motion.json", "object_chair.json"]
+    doc = json.loads((tmp_path / "object_chair.json").read_text())
+    motion = json.loads((tmp_path / "motion.json").read_text())
+    assert len(motion) == res.body.n_frames and len(motion[0]["pose"]) == 72
     assert len(doc["locations"]) == res.body.n_frames
     _check_ireplica(doc, res.t, res.objects["chair"])
 
