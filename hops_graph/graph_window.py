@@ -39,7 +39,7 @@ import numpy as np
 
 from .capture import Capture
 from .errors import SolverError
-from .graph import assemble, calibration_stats, check_inputs
+from .graph import assemble, calibration_stats, check_inputs, family_errors, family_graphs
 from .graph_config import GraphConfig
 from .graph_problem import Problem, build_problem, camera_factors
 from .lm import LMConfig, levenberg_marquardt
@@ -479,6 +479,18 @@ def solve_window(capture: Capture, cfg: GraphConfig) -> SolveResult:
         if not final.exists(key):
             final.insert(key, sm.estimate(key))
     stats["calibration"] = calibration_stats(p, final)
+    # error per family before (the initial values) and after (each variable's value when it left
+    # the window, or at the end), over the whole problem, camera localizations at the final offset
+    every = gtsam.Values()
+    for key, v in sm.final.items():
+        every.insert(key, v)
+    for key in sm.values.keys():
+        if not every.exists(key):
+            every.insert(key, _read(sm.values, int(key)))
+    if every.size() == len(p.variables):
+        fams = family_graphs(p.factors + camera_factors(p, float(final.atVector(p.key_offset)[0]), cfg.camera.kernel))
+        stats["error_before"] = family_errors(fams, p.values())
+        stats["error_after"] = family_errors(fams, every)
     out = assemble(p, "graph-window", root_kf, obj_kf, offs, final.atPose3(p.key_head_camera).matrix(), stats, times)
     times["assemble"] = time.perf_counter() - t3
     return out

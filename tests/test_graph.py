@@ -48,6 +48,10 @@ def test_window_comes_within_20_percent_of_the_batch(solved):
     g, w = res["graph"].metrics["overall"], res["graph-window"].metrics["overall"]
     for key in ("head_ate_m", "e_obj_cm", "contact_gap_cm"):
         assert w[key] <= 1.2 * g[key], (key, w[key], g[key])
+    st = res["graph-window"].stats
+    assert {"camera", "imu", "contact"} <= set(st["error_after"])
+    assert sum(st["error_after"].values()) < sum(st["error_before"].values())
+    assert st["warmup_s"] is not None and st["iterations"] > 0
 
 
 def test_calibration_is_refined_towards_the_truth(solved):
