@@ -234,14 +234,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_simulate)
 
     s = sub.add_parser("run", help="solve a capture with one solver and write the result folder",
-                       description="Solve a capture (hops, hps, hps-vol) and write trajectory.npz, TUM files, "
+                       description="Solve a capture (graph, graph-window, hops, hps, hps-vol) and write trajectory.npz, TUM files, "
                                    "config.toml, stats.json and, when the capture has gt/, metrics.json.")
     s.add_argument("capture", help="capture folder")
-    s.add_argument("--solver", default="hops", help="hops (default), hps, hps-vol")
+    s.add_argument("--solver", default="graph", help="graph (default), graph-window, hops, hps, hps-vol")
     s.add_argument("--out", required=True, help="result folder to write")
     s.add_argument("--config", default=None, metavar="FILE", help="TOML file of solver settings")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one setting, e.g. head_tape.mode=converged (repeatable)")
+                   help="override one setting, e.g. camera.kernel=huber (graph) or head_tape.mode=converged (hops); repeatable")
     s.set_defaults(func=_cmd_run)
 
     s = sub.add_parser("import", help="assemble a capture from recordings in other formats",
