@@ -135,7 +135,7 @@ def apply_arm_offsets(p: Problem, body_z_rotvec: np.ndarray, hand_offsets: dict[
     """Local rotations (N,J,3) with the shoulder and elbow of each offset hand turned by two-bone
     IK so that the hand lands at its IMU position plus the offset (root frame); the rest of the
     pose, and every frame without an offset, unchanged."""
-    from .sim.motion import arm_chain, correct_arm_ik
+    from .arm_ik import arm_chain, correct_arm_ik
 
     b = p.capture.body
     rv = body_z_rotvec.copy()

@@ -183,7 +183,7 @@ def build_head_truth(spec: str, seed: int, cfg) -> Truth:
     root += head_p - x[:, ix["head"]]
     x, Rw = forward_kinematics_matrices(skel.parents, skel.offsets, R, root)
     # the arms onto the handle again (the shift moved the shoulders)
-    from .motion import arm_chain, correct_arm_ik
+    from ..arm_ik import arm_chain, correct_arm_ik
 
     act = w > 0
     contacts = {}
