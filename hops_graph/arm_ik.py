@@ -145,3 +145,36 @@ def correct_arm_ik(S: np.ndarray, R_parent: np.ndarray, R_sh: np.ndarray, R_el: 
     R_sh_new = np.swapaxes(R_parent, -1, -2) @ R_ws_new
     R_el_new = np.swapaxes(R_ws_new, -1, -2) @ R_fore
     return R_sh_new, R_el_new, D / (L1 + L2)
+
+
+#: Elbow pole of a holding arm in the body's heading frame (behind, out to the side, down); the
+#: lateral sign flips for the right arm.
+HOLD_POLE = np.array([-0.4, 0.55, -0.75])
+
+
+def arms_onto_object(parents: np.ndarray, offsets: np.ndarray, x: np.ndarray, Rw: np.ndarray, R: np.ndarray,
+                     wrists: dict[str, int], T_obj: np.ndarray, contacts: dict[str, np.ndarray], w: np.ndarray,
+                     heading: np.ndarray) -> dict[str, np.ndarray]:
+    """Turn the shoulders and elbows (local rotations ``R`` (N,J,3,3), changed in place) so that
+    each wrist ``wrists[role]`` moves by the weight ``w`` (N,) from where forward kinematics
+    (``x``, ``Rw``) puts it towards the object point ``contacts[role]`` carried by ``T_obj``
+    (N,4,4); frames with ``w = 0`` are untouched. Returns per role the reach ratio (D / arm
+    length) at the frames with ``w > 0`` (NaN elsewhere)."""
+    from .geometry import rot_z, transform_points
+
+    act = w > 0
+    reach = {}
+    for role, j in wrists.items():
+        sgn = 1.0 if role == "left_hand" else -1.0
+        chain = arm_chain(parents, offsets, j)
+        tgt = transform_points(T_obj, contacts[role])
+        P_t = x[:, j] + w[:, None] * (tgt - x[:, j])
+        pole = np.einsum("nij,j->ni", rot_z(heading), HOLD_POLE * np.array([1.0, sgn, 1.0]))
+        R_sh, R_el, rr = correct_arm_ik(x[act, chain.shoulder], Rw[act, chain.parent], R[act, chain.shoulder],
+                                        R[act, chain.elbow], x[act, chain.elbow], P_t[act], chain, pole[act])
+        R[act, chain.shoulder] = R_sh
+        R[act, chain.elbow] = R_el
+        full = np.full(len(w), np.nan)
+        full[act] = rr
+        reach[role] = full
+    return reach

@@ -27,7 +27,7 @@ from .capture import BodyStream, Capture
 from .errors import SolverError
 from .geometry import interpolate_poses, matrix_to_rotvec
 from .graph_config import GraphConfig
-from .graph_problem import FAMILIES, Problem, build_problem, camera_factors, se3_interpolate
+from .graph_problem import FAMILIES, Problem, build_problem, camera_factors, gated_inside, se3_interpolate
 from .kinematics import forward_kinematics
 from .lm import levenberg_marquardt
 from .registration import register
@@ -232,8 +232,10 @@ def camera_inlier_share(factors, values, width: float) -> float | None:
     return inl / len(cams)
 
 
-def solve_graph(capture: Capture, cfg: GraphConfig) -> SolveResult:
-    """Build the capture's graph, solve it in batch, report every body frame."""
+def prepare(capture: Capture, cfg: GraphConfig) -> tuple[Problem, dict[str, float]]:
+    """What both graph solvers start from: the inputs checked, the reference registration, the
+    problem built; and the time of each step (s). Refuses a capture none of whose gated camera
+    localizations falls inside the body recording."""
     check_inputs(capture, cfg)
     times: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -241,17 +243,26 @@ def solve_graph(capture: Capture, cfg: GraphConfig) -> SolveResult:
     t1 = time.perf_counter()
     times["registration"] = t1 - t0
     p = build_problem(capture, cfg, reg)
+    if len(gated_inside(p, float(reg.camera_time_offset_s))[0]) == 0:
+        raise SolverError(f"{capture.path or capture.meta.name}/camera.npz: no gated camera localization falls "
+                          f"inside the body recording at the registered time offset")
+    times["build"] = time.perf_counter() - t1
+    return p, times
+
+
+def solve_graph(capture: Capture, cfg: GraphConfig) -> SolveResult:
+    """Build the capture's graph, solve it in batch, report every body frame."""
+    p, times = prepare(capture, cfg)
+    reg = p.reg
+    t1 = time.perf_counter()
     cc = cfg.camera
     warm = cc.kernel == "cauchy" and cc.warm_start
     first_kernel = "huber" if warm else cc.kernel
     cams = camera_factors(p, float(reg.camera_time_offset_s), first_kernel,
                           cc.warm_start_per_keyframe if warm else None)
-    if not cams:
-        raise SolverError(f"{capture.path or capture.meta.name}/camera.npz: no gated camera localization falls "
-                          f"inside the body recording at the registered time offset")
     values = p.values()
     t2 = time.perf_counter()
-    times["build"] = t2 - t1
+    times["build"] += t2 - t1
     stats: dict = {"keyframes": int(len(p.kf)), "variables": len(p.variables),
                    "camera_factors": len(cams), "registration": {"estimated": list(reg.estimated)}}
     stages = []

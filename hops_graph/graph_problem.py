@@ -391,6 +391,21 @@ def _contacts(b: _Builder, capture: Capture, cfg: GraphConfig) -> None:
             p.offset_keys[(i, role)] = dkeys
 
 
+def gated_inside(p: Problem, tau0: float, frames: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The camera frames (indices) that pass the gate and fall inside the body's time span at the
+    time offset ``tau0`` (only among ``frames`` if given), and their body times (s)."""
+    cam, t = p.capture.camera, p.capture.body.t
+    gated = cam.gated(p.cfg.camera.gate)
+    if frames is not None:
+        sel = np.zeros(len(gated), bool)
+        sel[np.asarray(frames, np.int64)] = True
+        gated &= sel
+    ok = np.flatnonzero(gated)
+    tb = cam.t[ok] + tau0
+    inside = (tb >= t[0]) & (tb <= t[-1])
+    return ok[inside], tb[inside]
+
+
 def camera_factors(p: Problem, tau0: float, kernel: str, per_keyframe: int | None = None,
                    frames: np.ndarray | None = None) -> list[Factor]:
     """One camera factor per gated localization inside the body's time span, attached to the
@@ -401,15 +416,7 @@ def camera_factors(p: Problem, tau0: float, kernel: str, per_keyframe: int | Non
     limit = cc.max_per_keyframe if per_keyframe is None else per_keyframe
     cam = cap.camera
     t = cap.body.t
-    gated = cam.gated(cc.gate)
-    if frames is not None:
-        sel = np.zeros(len(gated), bool)
-        sel[np.asarray(frames, np.int64)] = True
-        gated &= sel
-    ok = np.flatnonzero(gated)
-    tb = cam.t[ok] + tau0
-    inside = (tb >= t[0]) & (tb <= t[-1])
-    ok, tb = ok[inside], tb[inside]
+    ok, tb = gated_inside(p, tau0, frames)
     if len(ok) == 0:
         return []
     k = np.clip(np.searchsorted(p.kt, tb), 0, len(p.kt) - 1)

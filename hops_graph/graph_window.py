@@ -38,12 +38,10 @@ from typing import Iterator
 import numpy as np
 
 from .capture import Capture
-from .errors import SolverError
-from .graph import assemble, calibration_stats, check_inputs, family_errors, family_graphs
+from .graph import assemble, calibration_stats, family_errors, family_graphs, prepare
 from .graph_config import GraphConfig
-from .graph_problem import Problem, build_problem, camera_factors
+from .graph_problem import Problem, camera_factors, gated_inside
 from .lm import LMConfig, levenberg_marquardt
-from .registration import register
 from .result import SolveResult
 from .solvers import Solver
 
@@ -436,22 +434,13 @@ def replace_lm(lm: LMConfig, iterations: int) -> LMConfig:
 
 
 def solve_window(capture: Capture, cfg: GraphConfig) -> SolveResult:
-    check_inputs(capture, cfg)
     if cfg.covariance:
         log.warning("graph-window: covariance=true is computed by the batch solver only (--solver graph); "
                     "the window's result has no object covariance")
-    times: dict[str, float] = {}
-    t0 = time.perf_counter()
-    reg = register(capture, cfg.registration)
-    t1 = time.perf_counter()
-    times["registration"] = t1 - t0
-    p = build_problem(capture, cfg, reg)
-    n_cams = len(camera_factors(p, float(reg.camera_time_offset_s), cfg.camera.kernel))
-    if not n_cams:
-        raise SolverError(f"{capture.path or capture.meta.name}/camera.npz: no gated camera localization falls "
-                          f"inside the body recording at the registered time offset")
+    p, times = prepare(capture, cfg)
+    reg = p.reg
+    n_cams = len(gated_inside(p, float(reg.camera_time_offset_s))[0])
     t2 = time.perf_counter()
-    times["build"] = t2 - t1
     K = len(p.kf)
     root_kf = np.zeros((K, 4, 4))
     obj_kf = {name: np.zeros((K, 4, 4)) for name in p.object_keys}

@@ -148,25 +148,19 @@ def find_capture(result_dir: str | Path, res: SolveResult | None = None,
                         capture, cap.meta.name, root, res.capture_name)
         return cap
     recorded = (res.stats or {}).get("capture_path")
-    if recorded and (Path(recorded) / "meta.json").is_file():
+    candidates = [(Path(recorded), "recorded in the result's stats.json")] if recorded else []
+    candidates.append((root.resolve().parent / SIBLING_CAPTURE, "found next to the result"))
+    for folder, how in candidates:
+        if not (folder / "meta.json").is_file():
+            continue
         try:
-            cap = read_capture(recorded, load_gt=False)
+            cap = read_capture(folder, load_gt=False)
         except CaptureError as e:
-            log.warning("ignoring the capture %s the result names: %s", recorded, e)
-        else:
-            if cap.meta.name == res.capture_name:
-                log.info("using capture %s (recorded in the result's stats.json)", recorded)
-                return cap
-    sibling = root.resolve().parent / SIBLING_CAPTURE
-    if (sibling / "meta.json").is_file():
-        try:
-            cap = read_capture(sibling, load_gt=False)
-        except CaptureError as e:
-            log.warning("ignoring %s next to the result: %s", sibling, e)
-        else:
-            if cap.meta.name == res.capture_name:
-                log.info("using capture %s (found next to the result)", sibling)
-                return cap
+            log.warning("ignoring the capture %s (%s): %s", folder, how, e)
+            continue
+        if cap.meta.name == res.capture_name:
+            log.info("using capture %s (%s)", folder, how)
+            return cap
     if required:
         raise CaptureError(root / "stats.json", f"the result does not record where its capture "
                            f"'{res.capture_name}' is (and there is no matching '{SIBLING_CAPTURE}' "

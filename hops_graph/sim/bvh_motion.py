@@ -40,7 +40,8 @@ from ..capture import ContactInterval
 from ..errors import ConfigError
 from ..geometry import make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix, transform_points, yaw_of
 from ..kinematics import forward_kinematics_matrices
-from .motion import arm_chain, correct_arm_ik, ease, smootherstep
+from ..arm_ik import arm_chain, arms_onto_object
+from .motion import ease, smootherstep
 from .scene import ClearanceMap, crate_spec, default_flat, room_points
 from .truth import ContactTruth, ObjectTruth, Truth
 
@@ -409,20 +410,11 @@ def build_bvh_truth(path: str | Path, scenario: str, seed: int, cfg) -> Truth:
     nb = int(round(BLEND_S * rate))
     k = np.arange(n)
     w = np.where(k < k0, smootherstep(1.0 - (k0 - k) / nb), np.where(k > k1, smootherstep(1.0 - (k - k1) / nb), 1.0))
-    act = w > 0
     heading = yaw_of(Rw[:, 0])
-    reach = {}
-    for role, sgn in (("left_hand", 1.0), ("right_hand", -1.0)):
-        j = names.index(roles[role])
-        chain = arm_chain(parents, offsets, j)
-        tgt = transform_points(T_obj, contacts[role])
-        P_t = x[:, j] + w[:, None] * (tgt - x[:, j])
-        pole = np.einsum("nij,j->ni", rot_z(heading), np.array([-0.4, sgn * 0.55, -0.75]))
-        R_sh, R_el, rr = correct_arm_ik(x[act, chain.shoulder], Rw[act, chain.parent], R[act, chain.shoulder],
-                                        R[act, chain.elbow], x[act, chain.elbow], P_t[act], chain, pole[act])
-        R[act, chain.shoulder] = R_sh
-        R[act, chain.elbow] = R_el
-        reach[role] = float(rr[(k[act] >= k0) & (k[act] <= k1)].max())
+    wrists = {role: names.index(roles[role]) for role in ("left_hand", "right_hand")}
+    rr = arms_onto_object(parents, offsets, x, Rw, R, wrists, T_obj, contacts, w, heading)
+    inside = (k >= k0) & (k <= k1)
+    reach = {role: float(r[inside].max()) for role, r in rr.items()}
     rv = matrix_to_rotvec(R)
 
     interval = ContactInterval("crate", float(t[k0]), float(t[k1]), "both")

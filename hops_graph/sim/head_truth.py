@@ -36,6 +36,7 @@ from scipy import ndimage
 from ..capture import ContactInterval
 from ..errors import ConfigError
 from ..geometry import interpolate_poses, make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix
+from ..arm_ik import arms_onto_object
 from ..kinematics import forward_kinematics_matrices
 from ..skeleton import default_skeleton
 from .motion import LABEL, Channels, smootherstep, synthesize_body
@@ -183,21 +184,9 @@ def build_head_truth(spec: str, seed: int, cfg) -> Truth:
     root += head_p - x[:, ix["head"]]
     x, Rw = forward_kinematics_matrices(skel.parents, skel.offsets, R, root)
     # the arms onto the handle again (the shift moved the shoulders)
-    from ..arm_ik import arm_chain, correct_arm_ik
-
-    act = w > 0
-    contacts = {}
-    for role, sgn in (("left_hand", 1.0), ("right_hand", -1.0)):
-        jw = ix[skel.roles[role]]
-        chain = arm_chain(skel.parents, skel.offsets, jw)
-        tgt = T_obj[:, :3, :3] @ spec_obj.contacts[role] + T_obj[:, :3, 3]
-        P = x[:, jw] + w[:, None] * (tgt - x[:, jw])
-        pole = np.einsum("nij,j->ni", rot_z(heading), np.array([-0.4, sgn * 0.55, -0.75]))
-        R_sh, R_el, _ = correct_arm_ik(x[act, chain.shoulder], Rw[act, chain.parent], R[act, chain.shoulder],
-                                       R[act, chain.elbow], x[act, chain.elbow], P[act], chain, pole[act])
-        R[act, chain.shoulder] = R_sh
-        R[act, chain.elbow] = R_el
-        contacts[role] = spec_obj.contacts[role].copy()
+    wrists = {role: ix[skel.roles[role]] for role in ("left_hand", "right_hand")}
+    arms_onto_object(skel.parents, skel.offsets, x, Rw, R, wrists, T_obj, spec_obj.contacts, w, heading)
+    contacts = {role: spec_obj.contacts[role].copy() for role in wrists}
     rv = matrix_to_rotvec(R)
     x, _ = forward_kinematics_matrices(skel.parents, skel.offsets, R, root)
 
