@@ -36,12 +36,23 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from .sim import simulate_to_folder
     from .summary import format_summary, summarize_capture
 
+    from .outputs import claim_output
+
     cfg = _sim_config(args)
     if args.truth and args.motion:
         from .errors import ConfigError
 
         raise ConfigError("--truth and --motion drive the body in two ways; give one of them")
-    res = simulate_to_folder(args.out, args.scenario, args.seed, cfg, motion_bvh=args.motion,
+    inputs = [x for x in (args.motion, args.config, (args.truth or "").partition(":")[2]) if x]
+    claim_output(args.out, "capture", force=args.force, inputs=inputs)
+    if args.truth and args.scenario:
+        from .errors import ConfigError
+
+        raise ConfigError(f"--scenario {args.scenario} with --truth: a real-motion capture drives its own "
+                          "cart-pushing walk along the recorded path; drop --scenario or --truth")
+    from .sim import DEFAULT_SCENARIO
+
+    res = simulate_to_folder(args.out, args.scenario or DEFAULT_SCENARIO, args.seed, cfg, motion_bvh=args.motion,
                              overwrite=args.force, head_truth=args.truth)
     if not args.quiet:
         print(format_summary(summarize_capture(read_capture(args.out))))
@@ -53,12 +64,23 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .capture import read_capture
+    from .outputs import claim_output, write_marker
     from .pipeline import run_to_folder
     from .sim import DEFAULT_SCENARIO, simulate_to_folder
+    from .solvers import get_solver
     from .summary import format_summary, summarize_capture
 
+    solvers = [x.strip() for x in args.solvers.split(",") if x.strip()]
+    if not solvers:
+        from .errors import ConfigError
+
+        raise ConfigError("--solvers is empty: give at least one solver")
+    for name in solvers:
+        get_solver(name)  # every name is checked before anything runs
     scenario = args.scenario or DEFAULT_SCENARIO
-    out = Path(args.out)
+    out = claim_output(args.out, "demo", force=args.force)
+    out.mkdir(parents=True, exist_ok=True)
+    write_marker(out, "demo", scenario=scenario, seed=args.seed, solvers=solvers)
     cap_dir = out / "capture"
     print(f"hops-graph demo: simulating '{scenario}' (seed {args.seed}) into {cap_dir}/")
     res = simulate_to_folder(cap_dir, scenario, args.seed, overwrite=True)
@@ -66,16 +88,16 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(format_summary(summarize_capture(cap)))
     print(f"simulated in {res.truth_s + res.sensors_s:.1f} s; the capture passes validation.\n")
     keys = ("head_ate_m", "mpjpe_cm", "e_obj_cm", "contact_gap_cm", "obj_end_pos_cm", "obj_end_rot_deg")
-    solvers = [x for x in args.solvers.split(",") if x]
     w = max(8, *(len(x) for x in solvers))
-    print(f"{'solver':{w}s} " + " ".join(f"{k:>15s}" for k in keys) + f" {'run time s':>11s}")
+    print(f"{'solver':{w}s} " + " ".join(f"{k:>15s}" for k in keys) + f" {'run time s':>11s}", flush=True)
     for solver in solvers:
-        r = run_to_folder(cap_dir, solver, out / solver)
-        m = r.metrics["overall"]
+        r = run_to_folder(cap_dir, solver, out / solver, overwrite=True)
+        m = (r.metrics or {}).get("overall", {})
         vals = " ".join(f"{m[k]:15.3f}" if isinstance(m.get(k), (int, float)) else f"{'-':>15s}" for k in keys)
-        print(f"{solver:{w}s} {vals} {r.runtime_s:11.1f}")
+        print(f"{solver:{w}s} {vals} {r.runtime_s:11.1f}", flush=True)
     print(f"\nresults in {out}/<solver>/ (trajectory.npz, TUM files, config.toml, metrics.json)")
-    print(f"next: hops-graph run {cap_dir} --solver graph --set camera.kernel=huber --out my-result")
+    print(f"next: hops-graph run {cap_dir} --solver graph --set camera.kernel=huber "
+          f"--out {out / 'graph-huber'}")
     return 0
 
 
@@ -92,7 +114,7 @@ def _print_metrics(metrics: dict | None) -> None:
 def _cmd_run(args: argparse.Namespace) -> int:
     from .pipeline import run_to_folder
 
-    res = run_to_folder(args.capture, args.solver, args.out, args.config, args.set)
+    res = run_to_folder(args.capture, args.solver, args.out, args.config, args.set, overwrite=args.force)
     stages = ", ".join(f"{k} {v:.2f} s" for k, v in res.stage_times.items())
     print(f"{args.solver} on {res.capture_name}: {stages}; wrote {args.out}")
     _print_metrics(res.metrics)
@@ -102,9 +124,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from .pipeline import evaluate_folder
 
-    metrics = evaluate_folder(args.result, args.capture)
+    from pathlib import Path
+
+    out = args.out if args.out is not None else Path(args.result) / "metrics.json"
+    metrics = evaluate_folder(args.result, args.capture, out=out, overwrite=args.force)
     _print_metrics(metrics)
-    print(f"wrote {args.result}/metrics.json")
+    print(f"wrote {out}")
     return 0
 
 
@@ -218,9 +243,10 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="simulate a capture (with gt/) of a scenario",
                        description="Simulate a person interacting with objects in a furnished room and "
                                    "the sensors that saw it; writes a complete capture folder with gt/.")
-    s.add_argument("--scenario", default="drag-chair",
-                   help="drag-chair, push-table, open-door, two-objects, long-walk (default drag-chair)")
-    s.add_argument("--seed", type=int, default=0, help="random seed (same seed, same capture)")
+    s.add_argument("--scenario", default=None,
+                   help="drag-chair, push-table, open-door, two-objects, long-walk (default drag-chair; "
+                        "not with --truth, which drives its own cart-pushing walk)")
+    s.add_argument("--seed", type=int, default=0, help="random seed, 0 to 2**32-1 (same seed, same capture; default 0)")
     s.add_argument("--out", required=True, help="capture folder to write")
     s.add_argument("--motion", default=None, metavar="FILE.bvh", help="drive the body with a real BVH clip")
     s.add_argument("--truth", default=None, metavar="aria:PATH|tum:PATH",
@@ -228,8 +254,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "is fitted under it and pushes a cart on the path")
     s.add_argument("--config", default=None, metavar="FILE", help="TOML file of simulator settings")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one setting, e.g. sensors.camera.outlier_fraction=0.3 (repeatable)")
-    s.add_argument("--force", action="store_true", help="replace the output folder if it exists")
+                   help="override one setting, e.g. sensors.camera.outlier_rate=0.3 (repeatable)")
+    s.add_argument("--force", action="store_true",
+                   help="replace --out if it is a capture folder written before (never any other folder)")
     s.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     s.set_defaults(func=_cmd_simulate)
 
@@ -238,7 +265,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "config.toml, stats.json and, when the capture has gt/, metrics.json.")
     s.add_argument("capture", help="capture folder")
     s.add_argument("--solver", default="graph", help="graph (default), graph-window, hops, hps, hps-vol")
-    s.add_argument("--out", required=True, help="result folder to write")
+    s.add_argument("--out", required=True, help="result folder to write (a new or empty folder)")
+    s.add_argument("--force", action="store_true",
+                   help="replace --out if it is a result folder written before (never any other folder)")
     s.add_argument("--config", default=None, metavar="FILE", help="TOML file of solver settings")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override one setting, e.g. camera.kernel=huber (graph) or head_tape.mode=converged (hops); repeatable")
@@ -261,7 +290,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--name", default=None, help="capture name (default: the output folder's name)")
     s.add_argument("--opt", action="append", default=[], metavar="KEY=VALUE",
                    help="any other importer option (see hops_graph.io.importers), repeatable")
-    s.add_argument("--force", action="store_true", help="replace the output folder if it exists")
+    s.add_argument("--force", action="store_true",
+                   help="replace --out if it is a capture folder written before (never any other folder)")
     s.set_defaults(func=_cmd_import)
 
     s = sub.add_parser("export", help="write a result in standard formats: tum, bvh, ply, ireplica",
@@ -273,13 +303,21 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--to", required=True, help="tum, bvh, ply or ireplica")
     s.add_argument("--out", default=None, help="output folder (default RESULT/export-FORMAT)")
     s.add_argument("--frames", default=None, help="ply: comma-separated body frames")
-    s.add_argument("--capture", default=None, help="the capture (object models; default: the one the result names)")
-    s.add_argument("--force", action="store_true", help="replace existing files")
+    s.add_argument("--capture", default=None,
+                   help="the capture (object models; default: the one the result names, or one found "
+                        "in the demo or bench folder around the result)")
+    s.add_argument("--force", action="store_true",
+                   help="replace --out if it is an export folder written before (never any other folder)")
     s.set_defaults(func=_cmd_export)
 
-    s = sub.add_parser("evaluate", help="recompute metrics.json of a result folder against a capture")
+    s = sub.add_parser("evaluate", help="recompute metrics.json of a result folder against a capture",
+                       description="Recompute the measures of a result folder (head and root ATE, MPJPE, "
+                                   "object error, contact gap, ...) against the ground truth of the capture it "
+                                   "was solved on, and write them as JSON (default RESULT/metrics.json).")
     s.add_argument("result", help="result folder")
-    s.add_argument("--capture", required=True, help="capture folder with gt/")
+    s.add_argument("--capture", required=True, help="capture folder with gt/ (the one the result was solved on)")
+    s.add_argument("--out", default=None, help="metrics file to write (default RESULT/metrics.json)")
+    s.add_argument("--force", action="store_true", help="replace an existing metrics file")
     s.set_defaults(func=_cmd_evaluate)
 
     s = sub.add_parser("bench", help="every solver on a suite of captures: tables, plots, drift cases; or scaling",
@@ -291,50 +329,123 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("what", nargs="?", default="suite", choices=("suite", "scaling"),
                    help="suite (default) or scaling")
     s.add_argument("--suite", default="quick", help="tiny, quick (default) or standard")
-    s.add_argument("--out", required=True, help="output folder")
-    s.add_argument("--solvers", default="hps,hps-vol,hops,graph,graph-window", help="comma-separated solver names")
+    s.add_argument("--out", required=True, help="output folder (a new or empty folder)")
+    s.add_argument("--force", action="store_true",
+                   help="replace --out if it is a bench folder written before (its captures/ cache is kept)")
+    s.add_argument("--solvers", default="hps,hps-vol,hops,graph,graph-window",
+                   help="comma-separated solver names (default: all five)")
     s.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     s.add_argument("--cache", default=None, help="capture cache folder (default OUT/captures)")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="solver config override applied to every solver (repeatable)")
+                   help="solver config override (repeatable): SOLVER.KEY=VALUE applies to that solver only "
+                        "(e.g. graph.camera.kernel=huber); KEY=VALUE to every solver whose config has KEY")
     s.add_argument("--no-plots", action="store_true", help="skip the per-capture PNG plots")
     s.add_argument("--no-drift", action="store_true", help="skip the drift-correction cases")
-    s.add_argument("--frames", default="1000,4000,16000,54000", help="scaling: capture lengths (body frames)")
-    s.add_argument("--repeats", type=int, default=3, help="scaling: runs per point (the median is kept)")
+    s.add_argument("--frames", default="1000,4000,16000,54000",
+                   help="scaling: capture lengths in body frames (default 1000,4000,16000,54000)")
+    s.add_argument("--repeats", type=int, default=3, help="scaling: runs per point, the median is kept (default 3)")
     s.set_defaults(func=_cmd_bench)
 
     s = sub.add_parser("demo", help="simulate the default scenario into ./hops-demo, solve it, compare",
                        description="Simulate the default scenario into ./hops-demo/capture, validate it, "
                                    "solve it with every solver and print their measures side by side.")
     s.add_argument("--out", default="hops-demo", help="folder to write (default ./hops-demo)")
-    s.add_argument("--solvers", default="hps,hps-vol,hops,graph,graph-window", help="comma-separated solvers to run")
+    s.add_argument("--force", action="store_true", help="replace --out if it is a demo folder written before")
+    s.add_argument("--solvers", default="hps,hps-vol,hops,graph,graph-window",
+                   help="comma-separated solvers to run (default: all five)")
     s.add_argument("--scenario", default=None, help="scenario (default drag-chair)")
-    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--seed", type=int, default=0, help="simulator seed (default 0)")
     s.set_defaults(func=_cmd_demo)
     return p
 
 
+#: Commands whose INFO lines (stages, LM iterations, one line per bench run) are shown by default;
+#: the others show warnings only unless ``-v``.
+_PROGRESS_COMMANDS = frozenset({"run", "bench", "simulate", "import"})
+
+
+def _setup_logging(command: str | None, verbose: int, quiet: bool) -> None:
+    """Our loggers at the command's level on stderr, other libraries' at WARNING.
+
+    Like :func:`logging.basicConfig`, it does nothing when the root logger already has handlers
+    (an embedding application, pytest).
+    """
+    if quiet:
+        level = logging.ERROR
+    elif verbose:
+        level = logging.INFO if verbose == 1 else logging.DEBUG
+    else:
+        level = logging.INFO if command in _PROGRESS_COMMANDS else logging.WARNING
+    root = logging.getLogger()
+    if root.handlers:
+        return
+    ours = ("hops_graph", "factors")
+
+    def keep(record: logging.LogRecord) -> bool:
+        mine = record.name.split(".")[0] in ours
+        return record.levelno >= (level if mine else max(level, logging.WARNING))
+
+    handler = logging.StreamHandler(sys.stderr)
+    handler.addFilter(keep)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s", "%H:%M:%S")
+                         if level <= logging.INFO else logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+    root.addHandler(handler)
+    root.setLevel(min(level, logging.WARNING))
+    logging.captureWarnings(True)
+
+
+def _on_sigterm(signum, frame):  # SIGTERM is handled as SIGINT: clean up, then exit
+    raise KeyboardInterrupt
+
+
+def _oserror_line(e: OSError) -> str:
+    name = e.filename if e.filename is not None else ""
+    what = e.strerror or str(e)
+    return f"{name}: {what}" if name else what
+
+
 def main(argv: list[str] | None = None) -> int:
+    import signal
+
     parser = build_parser()
     args = parser.parse_args(argv)
-    level = logging.WARNING - 10 * min(args.verbose, 2)
-    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    _setup_logging(getattr(args, "command", None), args.verbose, getattr(args, "quiet", False))
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_USAGE
     from .errors import HopsError
 
+    previous = None
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread
+        pass
     try:
         return int(args.func(args) or 0)
     except HopsError as e:
         print(f"hops-graph {args.command}: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     except OSError as e:  # unreadable input, unwritable output, full disk
-        print(f"hops-graph {args.command}: error: {e}", file=sys.stderr)
-        return 1
+        print(f"hops-graph {args.command}: error: {_oserror_line(e)}", file=sys.stderr)
+        return EXIT_USAGE
     except KeyboardInterrupt:
-        print("hops-graph: interrupted", file=sys.stderr)
+        print(f"hops-graph {args.command}: interrupted; nothing half-written was left", file=sys.stderr)
         return 130
+    except (RecursionError, MemoryError) as e:
+        print(f"hops-graph {args.command}: error: the input is too large or too deeply nested "
+              f"({type(e).__name__})", file=sys.stderr)
+        return EXIT_USAGE
+    except Exception as e:  # a bug: say so in one line; -vv shows where
+        log.debug("internal error", exc_info=True)
+        print(f"hops-graph {args.command}: internal error ({type(e).__name__}: {str(e)[:300]}); "
+              "please report it with the command; -vv shows the traceback", file=sys.stderr)
+        return 3
+    finally:
+        if previous is not None:
+            try:
+                signal.signal(signal.SIGTERM, previous)
+            except ValueError:
+                pass
 
 
 if __name__ == "__main__":

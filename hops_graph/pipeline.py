@@ -12,7 +12,7 @@ from typing import Any
 
 from . import config as cfgmod
 from .capture import Capture, read_capture
-from .result import SolveResult, read_result, write_json, write_result
+from .result import SolveResult, read_result, write_result
 from .solvers import get_solver
 
 log = logging.getLogger(__name__)
@@ -44,26 +44,78 @@ def solve(capture: Capture | str | Path, solver_name: str, config: Any = None,
 
 
 def run_to_folder(capture: str | Path, solver_name: str, out: str | Path,
-                  config_file: str | Path | None = None, sets: list[str] | None = None) -> SolveResult:
-    """``hops-graph run``: solve, evaluate, write the result folder ``out``."""
+                  config_file: str | Path | None = None, sets: list[str] | None = None,
+                  overwrite: bool = False) -> SolveResult:
+    """``hops-graph run``: solve, evaluate, write the result folder ``out``.
+
+    ``out`` is checked before anything is solved (:func:`hops_graph.outputs.claim_output`): an
+    existing non-empty folder is replaced only with ``overwrite`` and only when it is a result
+    folder of ours; the capture itself, a folder holding it, ``.``, ``~`` and ``/`` never.
+    """
+    from .outputs import claim_output
+
+    inputs = [capture] if isinstance(capture, (str, Path)) else []
+    if config_file is not None:
+        inputs.append(config_file)
+    claim_output(out, "result", force=overwrite, inputs=inputs)
+    get_solver(solver_name)  # an unknown solver fails before the capture is read
     cfg = resolve_solver_config(solver_name, config_file, sets)
     res = solve(capture, solver_name, cfg)
     if isinstance(capture, (str, Path)):
         res.stats["capture_path"] = str(Path(capture).resolve())  # for export (object models)
-    write_result(res, out)
+    write_result(res, out, overwrite=overwrite, inputs=inputs)
     return res
 
 
-def evaluate_folder(result: str | Path, capture: str | Path) -> dict:
-    """``hops-graph evaluate``: recompute ``metrics.json`` of a result folder against a capture."""
+def check_same_capture(res: SolveResult, cap: Capture, capture_path: str | Path) -> None:
+    """Refuse to evaluate ``res`` against a capture it was not solved on (names, frames, clock)."""
+    from .errors import CaptureError
+
+    n_res, n_cap = res.body.n_frames, cap.body.n_frames
+    solved_on = res.stats.get("capture_path") if isinstance(res.stats, dict) else None
+    where = f" ({solved_on})" if solved_on else ""
+    if n_res != n_cap or (n_res and (abs(float(res.body.t[0]) - float(cap.body.t[0])) > 1e-6
+                                     or abs(float(res.body.t[-1]) - float(cap.body.t[-1])) > 1e-6)):
+        raise CaptureError(capture_path, f"is not the capture this result was solved on: the result "
+                                         f"was solved on '{res.capture_name}'{where} with {n_res} body "
+                                         f"frames, this capture '{cap.meta.name}' has {n_cap}; "
+                                         "pass --capture with the right folder")
+    if res.capture_name and cap.meta.name and res.capture_name != cap.meta.name:
+        log.warning("the result was solved on a capture named '%s', evaluating against '%s' "
+                    "(same frames)", res.capture_name, cap.meta.name)
+
+
+def evaluate_folder(result: str | Path, capture: str | Path, out: str | Path | None = None,
+                    overwrite: bool = False) -> dict:
+    """``hops-graph evaluate``: recompute the measures of a result folder against a capture.
+
+    Writes ``out`` (default ``RESULT/metrics.json``) atomically; an existing file is replaced
+    only with ``overwrite``, and only when it is a metrics file of ours.
+    """
+    from .errors import CaptureError
     from .metrics import evaluate as evaluate_result
+    from .outputs import OutputError, _json_file, write_file_atomic
 
     res = read_result(result)
+    dest = Path(out) if out is not None else Path(result) / "metrics.json"
+    if str(out or "x").strip() == "":
+        raise OutputError("--out is empty: give the metrics file to write")
+    if dest.is_dir() or dest.is_symlink():
+        raise OutputError(f"--out {dest}: is a folder or a link; give the metrics JSON file to write")
+    if dest.exists():
+        prev = _json_file(dest)
+        if not overwrite:
+            raise OutputError(f"{dest}: exists; pass --force to replace it with the new measures")
+        if not prev or "overall" not in prev:
+            raise OutputError(f"{dest}: not replaced even with --force: it is not a hops-graph metrics file")
     cap = read_capture(capture)
     if cap.gt is None:
-        from .errors import CaptureError
-
         raise CaptureError(Path(capture) / "gt", "the capture has no ground truth to evaluate against")
+    check_same_capture(res, cap, capture)
     metrics = evaluate_result(res, cap)
-    write_json(Path(result) / "metrics.json", metrics)
+    import json
+
+    from .result import _jsonable
+
+    write_file_atomic(dest, json.dumps(_jsonable(metrics), indent=2))
     return metrics

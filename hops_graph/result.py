@@ -8,9 +8,7 @@ time of each stage and solver statistics. :func:`write_result` writes the result
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -115,14 +113,21 @@ def write_tum(path: str | Path, t: np.ndarray, T: np.ndarray) -> None:
     np.savetxt(path, rows, fmt="%.17g", header="timestamp tx ty tz qx qy qz qw")  # exact round trips
 
 
-def write_result(res: SolveResult, out: str | Path, overwrite: bool = True) -> Path:
-    """Write the result folder: trajectory.npz, TUM files, config.toml, stats.json, metrics.json."""
-    dest = Path(out)
-    if dest.exists() and not overwrite:
-        raise CaptureError(dest, "result folder already exists")
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
-    try:
+def write_result(res: SolveResult, out: str | Path, overwrite: bool = False,
+                 inputs: Iterable[str | Path] = ()) -> Path:
+    """Write the result folder: trajectory.npz, TUM files, config.toml, stats.json, metrics.json.
+
+    The folder is written beside ``out`` and swapped in complete (:mod:`hops_graph.outputs`). An
+    existing non-empty ``out`` is replaced only with ``overwrite`` and only when it is a result
+    folder of ours; ``out`` may never be nor contain the capture (``res.stats['capture_path']``)
+    or one of ``inputs``. Raises :class:`~hops_graph.outputs.OutputError` otherwise.
+    """
+    from .outputs import claim_output, staged_dir
+
+    cap_path = res.stats.get("capture_path") if isinstance(res.stats, dict) else None
+    ins = [*inputs, *([cap_path] if cap_path else [])]
+    dest = claim_output(out, "result", force=overwrite, inputs=ins)
+    with staged_dir(dest) as tmp:
         b = res.body
         arrays = {
             "t": b.t, "T_world_root": res.T_world_root, "T_world_head": res.T_world_head,
@@ -153,23 +158,39 @@ def write_result(res: SolveResult, out: str | Path, overwrite: bool = True) -> P
                                         "stats": res.stats})
         if res.metrics is not None:
             write_json(tmp / "metrics.json", res.metrics)
-        if dest.exists():
-            shutil.rmtree(dest)
-        os.replace(tmp, dest)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return dest
 
 
 def read_result(path: str | Path) -> SolveResult:
-    """Read a result folder written by :func:`write_result` (the config stays a plain dict)."""
+    """Read a result folder written by :func:`write_result` (the config stays a plain dict).
+
+    Any fault (missing or malformed file, a member of the wrong kind) is one
+    :class:`~hops_graph.errors.CaptureError` naming the file.
+    """
     root = Path(path)
+    if not root.is_dir():
+        raise CaptureError(root, "no such result folder" if not root.exists() else "is not a folder")
+    try:
+        return _read_result(root)
+    except CaptureError:
+        raise
+    except (OSError, ValueError, TypeError, KeyError, IndexError, AttributeError, EOFError,
+            RecursionError, UnicodeDecodeError) as e:
+        raise CaptureError(root, f"is not a readable hops-graph result folder ({type(e).__name__}: "
+                                 f"{str(e)[:200]})") from None
+
+
+def _read_result(root: Path) -> SolveResult:
+    import tomllib
+
     f = root / "trajectory.npz"
     if not f.exists():
         raise CaptureError(f, "result file is missing (is this a result folder?)")
-    with np.load(f, allow_pickle=False) as z:
-        d = {k: z[k] for k in z.files}
+    try:
+        with np.load(f, allow_pickle=False) as z:
+            d = {k: z[k] for k in z.files}
+    except Exception as e:  # zipfile.BadZipFile, a raw member, a pickled object array
+        raise CaptureError(f, f"is not a readable npz file ({type(e).__name__})") from None
     for k in ("t", "joint_names", "parents", "offsets", "local_rotvec", "root_translation"):
         if k not in d:
             raise CaptureError(f, "required key is missing", key=k)
@@ -182,14 +203,28 @@ def read_result(path: str | Path) -> SolveResult:
             objects[k[len("object."):-len(".T_world_object")]] = v
         if k.startswith("object.") and k.endswith(".covariance"):
             cov[k[len("object."):-len(".covariance")]] = v
-    stats = json.loads((root / "stats.json").read_text()) if (root / "stats.json").exists() else {}
+
+    def _json(name: str):
+        p = root / name
+        if not p.exists():
+            return None
+        try:
+            v = json.loads(p.read_text(encoding="utf-8"))
+        except (ValueError, RecursionError, UnicodeDecodeError):
+            raise CaptureError(p, "is not valid JSON") from None
+        if not isinstance(v, dict):
+            raise CaptureError(p, "must hold a JSON object")
+        return v
+
+    stats = _json("stats.json") or {}
     config = None
     if (root / "config.toml").exists():
-        import tomllib
-
-        config = tomllib.loads((root / "config.toml").read_text())
-    metrics = json.loads((root / "metrics.json").read_text()) if (root / "metrics.json").exists() else None
-    return SolveResult(solver=stats.get("solver", "unknown"), capture_name=stats.get("capture", root.name),
+        try:
+            config = tomllib.loads((root / "config.toml").read_text(encoding="utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+            raise CaptureError(root / "config.toml", f"is not valid TOML ({e})") from None
+    metrics = _json("metrics.json")
+    return SolveResult(solver=str(stats.get("solver", "unknown")), capture_name=str(stats.get("capture", root.name)),
                        body=body, roles=roles, objects=objects, config=config,
                        stage_times=stats.get("stage_times_s", {}), stats=stats.get("stats", {}),
                        metrics=metrics, object_covariance=cov or None,

@@ -34,8 +34,10 @@ of :data:`FORMATS` into an output folder, returning the files written:
     ``hinge_axis`` (unit) are added for a hinged object when the capture is known. Numbers are
     written with full float64 precision.
 
-Every file is first written under a temporary name in the output folder and renamed into place
-only once all files of the export are written, so a failure leaves nothing half-written. Bad
+The export is written into a hidden staging folder beside the output folder and swapped in only
+once every file is written (with ``export.json`` listing them), so a failure leaves nothing
+half-written; an existing folder is replaced only with ``--force`` and only when it is an export
+of ours. An export that would write nothing is an error. Bad
 requests raise :class:`~hops_graph.errors.CaptureError` (naming the file, key and frame) or
 :class:`~hops_graph.errors.ConfigError`.
 """
@@ -43,8 +45,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
-import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -65,41 +65,26 @@ FORMATS: tuple[str, ...] = ("tum", "bvh", "ply", "ireplica")
 BONE_WIDTH_M = 0.02
 #: Name of the capture folder next to a result folder in the demo layout (``<out>/capture``).
 SIBLING_CAPTURE = "capture"
+#: Folder of the simulated captures in a bench folder (``<bench>/captures/<capture name>``).
+BENCH_CAPTURES = "captures"
 
 
 # ----------------------------------------------------------------------------- staging
 class _Staging:
-    """Collects an export's files under temporary names, then renames them all into place.
+    """Names the files of one export inside the staging folder, and refuses duplicates.
 
-    ``path(final)`` returns a temporary file name in ``final``'s folder to write to;
-    :meth:`commit` renames every staged file to its final name; :meth:`discard` removes them.
+    ``path(final)`` returns the path to write (inside the staging folder that
+    :func:`export_result` swaps in whole); ``names`` lists what was written, in order.
     """
 
-    def __init__(self, overwrite: bool):
-        self.overwrite = overwrite
-        self.staged: list[tuple[Path, Path]] = []  # (temporary, final)
+    def __init__(self) -> None:
+        self.names: list[str] = []
 
     def path(self, final: Path) -> Path:
-        if any(f == final for _, f in self.staged):
-            raise ConfigError(f"two exported files would both be named {final}")
-        if final.exists() and not self.overwrite:
-            raise CaptureError(final, "output file already exists; pass overwrite=True to replace it")
-        fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
-        os.close(fd)
-        self.staged.append((Path(tmp), final))
-        return Path(tmp)
-
-    def commit(self) -> list[Path]:
-        for tmp, final in self.staged:
-            os.replace(tmp, final)
-        done = [final for _, final in self.staged]
-        self.staged = []
-        return done
-
-    def discard(self) -> None:
-        for tmp, _ in self.staged:
-            tmp.unlink(missing_ok=True)
-        self.staged = []
+        if final.name in self.names:
+            raise ConfigError(f"two exported files would both be named {final.name}")
+        self.names.append(final.name)
+        return final
 
 
 # ----------------------------------------------------------------------------- inputs
@@ -149,7 +134,9 @@ def find_capture(result_dir: str | Path, res: SolveResult | None = None,
         return cap
     recorded = (res.stats or {}).get("capture_path")
     candidates = [(Path(recorded), "recorded in the result's stats.json")] if recorded else []
-    candidates.append((root.resolve().parent / SIBLING_CAPTURE, "found next to the result"))
+    for anc in list(root.resolve().parents)[:3]:  # the demo layout, then a bench folder's cache
+        candidates.append((anc / SIBLING_CAPTURE, f"found in {anc}"))
+        candidates.append((anc / BENCH_CAPTURES / str(res.capture_name), f"found in {anc / BENCH_CAPTURES}"))
     for folder, how in candidates:
         if not (folder / "meta.json").is_file():
             continue
@@ -164,7 +151,8 @@ def find_capture(result_dir: str | Path, res: SolveResult | None = None,
     if required:
         raise CaptureError(root / "stats.json", f"the result does not record where its capture "
                            f"'{res.capture_name}' is (and there is no matching '{SIBLING_CAPTURE}' "
-                           "folder next to it); pass capture=<capture folder>", key="capture")
+                           f"or '{BENCH_CAPTURES}/{res.capture_name}' folder above it); pass "
+                           "--capture CAPTURE", key="capture")
     return None
 
 
@@ -325,8 +313,10 @@ def export_result(result: str | Path, fmt: str, out: str | Path, *, frames: list
     first, last and the contacts' starts and ends) and to select rows of ``tum`` and
     ``ireplica``; not accepted by ``bvh``. ``capture``: the capture folder the result was solved
     from (``ply`` needs it for the object models, ``ireplica`` uses it for hinges; see
-    :func:`find_capture` for the fallback). ``overwrite``: replace existing files of the same
-    names (otherwise an existing file is an error, raised before anything is written).
+    :func:`find_capture` for the fallback). ``out`` is written whole (a staging folder swapped
+    in, with an ``export.json`` listing its files); an existing non-empty ``out`` is replaced only
+    with ``overwrite`` and only when it is an export folder of ours (see
+    :func:`hops_graph.outputs.claim_output`).
     Returns the files written, in the order written. See the module docstring for each format.
 
     Raises :class:`ConfigError` for an unknown format or malformed ``frames``, and
@@ -344,19 +334,16 @@ def export_result(result: str | Path, fmt: str, out: str | Path, *, frames: list
         cap = find_capture(root, res, capture, required=bool(need))
     elif capture is not None:
         log.info("capture= is not used by the %s format", key)
-    dest = Path(out)
-    if dest.exists() and not dest.is_dir():
-        raise CaptureError(dest, "output path exists and is not a folder")
-    created = not dest.exists()
-    dest.mkdir(parents=True, exist_ok=True)
-    stage = _Staging(overwrite)
-    try:
-        _EXPORTERS[key](res, dest, picked, stage, cap=cap)
-        written = stage.commit()
-    except BaseException:
-        stage.discard()
-        if created and not any(dest.iterdir()):
-            dest.rmdir()
-        raise
+    from ..outputs import claim_output, staged_dir, write_marker
+
+    dest = claim_output(out, "export", force=overwrite, inputs=[root])
+    stage = _Staging()
+    with staged_dir(dest) as tmp:
+        _EXPORTERS[key](res, tmp, picked, stage, cap=cap)
+        if not stage.names:
+            raise CaptureError(root, f"nothing to export as {key} (no defined pose in the chosen "
+                                     "frames); nothing was written")
+        write_marker(tmp, "export", to=key, result=str(root.resolve()), files=stage.names)
+    written = [dest / n for n in stage.names]
     log.info("exported %s as %s: %d file(s) in %s", root, key, len(written), dest)
     return written
