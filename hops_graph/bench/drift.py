@@ -38,8 +38,12 @@ rows) -> bent_xy (N,2)``; :func:`register_method` adds one):
   IMU and curvature factors along the drifting path, a robust position prior per control point,
   Huber then Cauchy, with the graph's default noise models.
 
-:func:`run_drift_cases` writes ``drift.csv`` (one row per dataset and method) and ``drift.md``.
-Datasets whose files are absent are logged and returned as rows with ``status="skipped"``.
+:func:`run_drift_cases` writes ``drift.csv`` (one row per dataset and method) and ``drift.md``
+and returns the rows as a :class:`DriftRows` list, whose :meth:`~DriftRows.failures` lists the
+failed cases (a method that raised or gave a non-finite path, a data file that cannot be read).
+Datasets whose files are absent are logged and returned as rows with ``status="skipped"`` (not
+failures). Each finished case is one INFO line (``bench: drift 2/6 tum_fr2_desk / graph: ok in
+2.6 s, ATE 0.603 -> 0.010 m``).
 """
 from __future__ import annotations
 
@@ -54,6 +58,7 @@ from typing import Callable
 import numpy as np
 
 from ..capture import CONFIDENCE_GATE
+from ..errors import ConfigError
 from ..sim.config import ImuConfig
 from ..sim.sensors import imu_drift
 
@@ -187,6 +192,14 @@ def make_case(t: np.ndarray, p_true: np.ndarray, seed: int, imu: ImuConfig = DRI
     return p_drift, C, counts
 
 
+class DriftRows(list):
+    """The rows of :func:`run_drift_cases` (a list of dicts, keys :data:`CSV_FIELDS`)."""
+
+    def failures(self) -> list[dict]:
+        """The rows whose status is ``failed`` (skipped datasets are not failures)."""
+        return [r for r in self if r.get("status") == "failed"]
+
+
 def _skipped(dataset: str, method: str, message: str) -> dict:
     row = {k: None for k in CSV_FIELDS}
     row.update(dataset=dataset, method=method, status="skipped", message=message)
@@ -195,33 +208,51 @@ def _skipped(dataset: str, method: str, message: str) -> dict:
 
 def run_drift_cases(out_dir: str | Path, methods: list[str] | tuple[str, ...] | None = None, seed: int = 0,
                     datasets: list[str] | tuple[str, ...] | None = None, data_root: str | Path | None = None,
-                    imu: ImuConfig = DRIFT_IMU, control: ControlConfig = ControlConfig()) -> list[dict]:
+                    imu: ImuConfig = DRIFT_IMU, control: ControlConfig = ControlConfig()) -> DriftRows:
     """Run every (dataset, method) drift case; write ``out_dir/drift.csv`` and ``drift.md``.
 
     ``methods``: names in :data:`BENDING_METHODS` (default all); ``datasets``: names in
     :data:`DATASETS` (default all); ``data_root``: the real-data folder (default :data:`DATA_ROOT`).
-    Returns one dict per row (keys :data:`CSV_FIELDS`); absent data gives ``status="skipped"``
-    and a failing method ``status="failed"`` with the error as ``message``.
+    Returns one dict per row (keys :data:`CSV_FIELDS`) in a :class:`DriftRows` list; absent data
+    gives ``status="skipped"`` and a failing method or unreadable data ``status="failed"`` with the
+    error as ``message`` (:meth:`DriftRows.failures`). Unknown method or dataset names are a
+    :class:`~hops_graph.errors.ConfigError` before anything runs.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     root = Path(data_root) if data_root is not None else DATA_ROOT
     methods = list(methods) if methods is not None else list(BENDING_METHODS)
     unknown = [m for m in methods if m not in BENDING_METHODS]
     if unknown:
-        raise KeyError(f"unknown bending method(s) {unknown} (known: {', '.join(BENDING_METHODS)})")
+        raise ConfigError(f"unknown bending method(s) {', '.join(map(repr, unknown))} "
+                          f"(known: {', '.join(BENDING_METHODS)})")
     datasets = list(datasets) if datasets is not None else list(DATASETS)
-    rows: list[dict] = []
+    bad = [d for d in datasets if d not in DATASETS]
+    if bad:
+        raise ConfigError(f"unknown drift dataset(s) {', '.join(map(repr, bad))} (known: {', '.join(DATASETS)})")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = DriftRows()
+    total, done = len(datasets) * len(methods), 0
     for di, name in enumerate(datasets):
-        if name not in DATASETS:
-            raise KeyError(f"unknown drift dataset {name!r} (known: {', '.join(DATASETS)})")
         rel, loader = DATASETS[name]
         if not (root / rel).exists():
             msg = f"{root / rel} is absent"
-            log.warning("drift case %s skipped: %s", name, msg)
+            done += len(methods)
+            log.info("bench: drift %d/%d %s: skipped, %s", done, total, name, msg)
             rows += [_skipped(name, m, msg) for m in methods]
             continue
-        t, p_true = loader(root)
+        try:
+            t, p_true = loader(root)
+            if len(t) < 2 or not np.all(np.isfinite(p_true)):
+                raise ValueError("fewer than two finite positions")
+        except Exception as e:  # a damaged data file fails its cases, not the bench
+            msg = f"reading {root / rel}: {type(e).__name__}: {' '.join(str(e).split())[:200]}"
+            done += len(methods)
+            log.warning("bench: drift %d/%d %s: FAILED: %s", done, total, name, msg)
+            for m in methods:
+                row = _skipped(name, m, msg)
+                row["status"] = "failed"
+                rows.append(row)
+            continue
         p_drift, C, counts = make_case(t, p_true, seed * 1000 + di, imu, control)
         ate0 = xy_ate(p_drift, p_true)
         log.info("drift case %s: %d frames (%.1f s), drift ATE %.3f m, %d control points (%d outliers pass the gate)",
@@ -233,14 +264,23 @@ def run_drift_cases(out_dir: str | Path, methods: list[str] | tuple[str, ...] | 
             try:
                 bent = np.asarray(BENDING_METHODS[m](p_drift[:, :2].copy(), C.copy()))
                 row["ate_bent_m"] = xy_ate(bent, p_true)
-                row["status"] = "ok" if math.isfinite(row["ate_bent_m"]) else "failed"
-                row["ate_reduction"] = 1.0 - row["ate_bent_m"] / ate0 if ate0 > 0 else None
+                if math.isfinite(row["ate_bent_m"]):
+                    row["status"] = "ok"
+                    row["ate_reduction"] = 1.0 - row["ate_bent_m"] / ate0 if ate0 > 0 else None
+                else:
+                    row.update(status="failed", ate_bent_m=None, ate_reduction=None,
+                               message="the bent path is not finite")
             except Exception as e:  # one failing method must not stop the others
-                log.exception("drift case %s / %s failed", name, m)
-                row.update(status="failed", ate_bent_m=None, ate_reduction=None, message=f"{type(e).__name__}: {e}")
+                log.debug("drift case %s / %s failed", name, m, exc_info=True)
+                row.update(status="failed", ate_bent_m=None, ate_reduction=None,
+                           message=f"{type(e).__name__}: {' '.join(str(e).split())}")
             row["runtime_s"] = time.perf_counter() - t0
-            log.info("drift case %s / %s: ATE %.3f -> %s m (%.2f s)", name, m, ate0,
-                     f"{row['ate_bent_m']:.3f}" if row.get("ate_bent_m") is not None else "n/a", row["runtime_s"])
+            done += 1
+            head = f"bench: drift {done}/{total} {name} / {m}"
+            if row["status"] == "ok":
+                log.info("%s: ok in %.1f s, ATE %.3f -> %.3f m", head, row["runtime_s"], ate0, row["ate_bent_m"])
+            else:
+                log.warning("%s: FAILED: %s", head, row["message"])
             rows.append({k: row.get(k) for k in CSV_FIELDS})
     _write(out, rows, seed, imu, control)
     return rows

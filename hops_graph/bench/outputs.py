@@ -19,14 +19,19 @@ def plot_bench(result: BenchResult, cache_dir: str | Path | None = None) -> list
 
     cache = Path(cache_dir) if cache_dir is not None else result.out_dir / "captures"
     written: list[Path] = []
-    for spec in result.captures:
+    n = len(result.captures)
+    for i, spec in enumerate(result.captures, 1):
         ok = [r for r in result.records if r.capture == spec.name and r.ok and r.result_dir]
         if not ok:
+            log.info("bench: plots %d/%d %s: skipped, no solver succeeded on it", i, n, spec.name)
             continue
         try:
             cap = read_capture(ensure_capture(spec, cache))
             results = {r.solver: read_result(r.result_dir) for r in ok}
-            written += plot_capture(results, cap, result.out_dir / "plots" / spec.name)
+            files = plot_capture(results, cap, result.out_dir / "plots" / spec.name)
+            written += files
+            log.info("bench: plots %d/%d %s: %d files in %s", i, n, spec.name, len(files),
+                     result.out_dir / "plots" / spec.name)
         except Exception as e:  # plots are a view of the results: never lose the bench for them
-            log.warning("plots of %s failed: %s", spec.name, e)
+            log.warning("bench: plots %d/%d %s: FAILED: %s", i, n, spec.name, " ".join(str(e).split()))
     return written

@@ -9,12 +9,16 @@ other runs on the same capture report). No non-finite number is ever written.
 ``summary.md`` starts with the machine, the package versions, the date and the command, then per
 solver the mean and the worst over the captures where it succeeded of every overall measure and
 of the run time (best value of each column in bold; the number of failures beside it), the
-failures with their messages, and one table per capture.
+failures with their messages, and one table per capture. The constraint-violation columns
+(:data:`MOTION_RANKED`) are ranked only among the solvers that move the object: a solver that
+keeps the object still (``hps``) satisfies every motion constraint trivially; a note under each
+table names the solvers left out.
 """
 from __future__ import annotations
 
 import csv
 import datetime as _dt
+import io
 import json
 import logging
 import math
@@ -41,6 +45,12 @@ CAPTURE_COLUMNS = ("head_ate_m", "root_ate_m", "mpjpe_cm", "e_obj_cm", "obj_end_
 HIGHER_BETTER = frozenset({"fps"})
 ONE_BEST = frozenset({"jitter_ratio"})
 NOT_RANKED = frozenset({"jitter_gt", "frames"})
+#: Measure-name prefixes ranked only among the solvers that move an object (see the docstring).
+MOTION_RANKED: tuple[str, ...] = ("constraint_violation",)
+
+
+def _motion_ranked(measure: str) -> bool:
+    return measure.startswith(MOTION_RANKED)
 
 
 # ----------------------------------------------------------------------------- long rows
@@ -149,11 +159,12 @@ def _fmt(v: float | None) -> str:
     return f"{v:.3e}"
 
 
-def _bold_best(measure: str, cells: dict[str, float | None]) -> dict[str, str]:
-    """Formatted cells, the best one(s) in bold (ties by their printed value)."""
+def _bold_best(measure: str, cells: dict[str, float | None], still: frozenset[str] = frozenset()) -> dict[str, str]:
+    """Formatted cells, the best one(s) in bold (ties by their printed value). On a
+    :data:`MOTION_RANKED` measure the solvers in ``still`` (objects never moved) are not ranked."""
     text = {k: _fmt(v) for k, v in cells.items()}
     key = _better(measure)
-    vals = {k: v for k, v in cells.items() if v is not None}
+    vals = {k: v for k, v in cells.items() if v is not None and not (_motion_ranked(measure) and k in still)}
     if key is None or len(vals) < 2:
         return text
     best = min(key(v) for v in vals.values())
@@ -166,13 +177,36 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
             + ["| " + " | ".join(r) + " |" for r in rows])
 
 
+def still_solvers(records) -> frozenset[str]:
+    """Solvers none of whose ok runs in ``records`` moved an object, when some other solver did."""
+    by: dict[str, list] = {}
+    for r in records:
+        if r.ok:
+            by.setdefault(r.solver, []).append(getattr(r, "moves_object", None))
+    movers = {s for s, v in by.items() if any(v)}
+    if not movers:
+        return frozenset()
+    return frozenset(s for s, v in by.items() if s not in movers and any(x is False for x in v))
+
+
+def _still_note(still: frozenset[str], measures) -> list[str]:
+    cols = [m for m in measures if _motion_ranked(m)]
+    if not still or not cols:
+        return []
+    names = ", ".join(f"`{s}`" for s in sorted(still))
+    return ["", f"Not ranked on {', '.join(f'`{c}`' for c in cols)}: {names} never moved the object, which "
+                "satisfies the constraints trivially; the best of those columns is marked among the solvers "
+                "that move it."]
+
+
 def _solver_table(result, stats, measures, which: str) -> list[str]:
-    cols = {m: _bold_best(m, {s: stats[s][which][m] for s in result.solvers}) for m in measures}
+    still = still_solvers(result.records)
+    cols = {m: _bold_best(m, {s: stats[s][which][m] for s in result.solvers}, still) for m in measures}
     rows = []
     for s in result.solvers:
         st = stats[s]
         rows.append([f"`{s}`", str(st["n_ok"]), str(st["n_failed"])] + [cols[m][s] for m in measures])
-    return _table(["solver", "ok", "failed"] + measures, rows)
+    return _table(["solver", "ok", "failed"] + measures, rows) + _still_note(still, measures)
 
 
 def summary_markdown(result: "BenchResult", meta: dict) -> str:
@@ -195,12 +229,15 @@ def summary_markdown(result: "BenchResult", meta: dict) -> str:
     ]
     if meta.get("sets"):
         lines.append(f"- Solver overrides: {', '.join(f'`{s}`' for s in meta['sets'])}")
+        for s, pairs in (meta.get("routed_sets") or {}).items():
+            lines.append(f"  - `{s}`: " + (", ".join(f"`{p}`" for p in pairs) if pairs else "none (defaults)"))
     for s in result.skipped:
         lines.append(f"- Skipped: {s}")
     lines += ["", "Units are in the measure names (`_m`, `_cm`, `_mm`, `_deg`; `jitter` m/s^3, "
               "`runtime_s` the solver's wall time, `fps` body frames per second of it). Lower is better "
               "except `fps` (higher) and `jitter_ratio` (1 is as smooth as the truth); `jitter_gt` is a "
-              "property of the truth. Best value of each column in bold. Every number per run, per "
+              "property of the truth. Best value of each column in bold (constraint violations only among the "
+              "solvers that move the object). Every number per run, per "
               "object measures included, is in `results.csv`.", ""]
     lines += ["## Mean over the captures where each solver succeeded", ""]
     lines += _solver_table(result, stats, measures, "mean")
@@ -217,9 +254,16 @@ def summary_markdown(result: "BenchResult", meta: dict) -> str:
         src = f"BVH `{Path(spec.motion_bvh).name}`" if spec.motion_bvh else f"`{spec.scenario}`"
         lines += [f"### `{spec.name}` ({src}, seed {spec.seed}"
                   + (f", {frames} frames" if frames else "") + ")", ""]
-        cells = {c: _bold_best(c, {r.solver: (r.measures.get(c) if r.ok else None) for r in recs}) for c in cols}
+        still = still_solvers(recs)
+        cells = {c: _bold_best(c, {r.solver: (r.measures.get(c) if r.ok else None) for r in recs}, still)
+                 for c in cols}
         rows = [[f"`{r.solver}`", r.status] + [cells[c][r.solver] for c in cols] for r in recs]
-        lines += _table(["solver", "status"] + cols, rows) + [""]
+        lines += _table(["solver", "status"] + cols, rows) + _still_note(still, cols) + [""]
+        for r in recs:
+            if not r.ok:
+                lines += [f"- `{r.solver}` failed: {' '.join(r.message.split())}"]
+        if any(not r.ok for r in recs):
+            lines += [""]
     return "\n".join(lines)
 
 
@@ -232,20 +276,24 @@ def write_report(result: "BenchResult", command: str | None = None) -> Path:
             "date": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
             "command": command or process_command(), "solvers": list(result.solvers),
             "captures": [c.name for c in result.captures], "skipped": list(result.skipped), **result.meta}
+    from ..outputs import write_file_atomic
+
     rows = long_rows(result)
     csv_path = out / "results.csv"
-    with csv_path.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
-        w.writeheader()
-        for r in rows:
-            w.writerow({**r, "value": "" if r["value"] is None else repr(r["value"])})
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=COLUMNS)
+    w.writeheader()
+    for r in rows:
+        w.writerow({**r, "value": "" if r["value"] is None else repr(r["value"])})
+    write_file_atomic(csv_path, buf.getvalue())
     runs = [{"solver": r.solver, "capture": r.capture, "status": r.status, "message": r.message,
              "runtime_s": r.runtime_s if r.runtime_s is None or math.isfinite(r.runtime_s) else None,
-             "frames": r.frames, "fps": r.fps, "result_dir": r.result_dir} for r in result.records]
+             "frames": r.frames, "fps": r.fps, "result_dir": r.result_dir,
+             "moves_object": r.moves_object} for r in result.records]
     json_path = out / "results.json"
-    json_path.write_text(json.dumps({"meta": meta, "rows": rows, "runs": runs}, indent=1, allow_nan=False))
+    write_file_atomic(json_path, json.dumps({"meta": meta, "rows": rows, "runs": runs}, indent=1, allow_nan=False))
     summary_path = out / "summary.md"
-    summary_path.write_text(summary_markdown(result, meta) + "\n")
+    write_file_atomic(summary_path, summary_markdown(result, meta) + "\n")
     result.meta = meta
     result.csv_path, result.json_path, result.summary_path = csv_path, json_path, summary_path
     log.info("wrote %s, %s and %s", csv_path, json_path, summary_path)

@@ -1,12 +1,31 @@
 """Run every solver of a benchmark on every capture of a suite, and write the report.
 
-:func:`run_bench` simulates the suite's captures once (:func:`~.suite.ensure_capture`), solves
-each with each solver through :func:`hops_graph.pipeline.solve` (the solver interface, the same
-measures for every solver), writes each result folder under ``out_dir/results/<capture>/<solver>/``
-and then ``results.csv``, ``results.json`` and ``summary.md`` (:mod:`.report`). A solver that raises
-is recorded as failed with its message and the run goes on. With ``jobs > 1`` the (capture,
-solver) pairs run in a pool of spawned processes; the solver registry of the calling process
-(plug-ins and test solvers included) is installed in every worker.
+:func:`run_bench` checks its request first (solver names, suite name, ``jobs``, the ``--set``
+overrides, the output folder), then simulates the suite's captures once
+(:func:`~.suite.ensure_capture`), solves each with each solver through
+:func:`hops_graph.pipeline.solve` (the solver interface, the same measures for every solver),
+writes each result folder under ``out_dir/results/<capture>/<solver>/`` and then ``results.csv``,
+``results.json`` and ``summary.md`` (:mod:`.report`). A solver that raises is recorded as failed
+with its message and the run goes on; :meth:`BenchResult.failures` lists those runs, so that the
+CLI exits nonzero after the report is written. With ``jobs > 1`` the (capture, solver) pairs run
+in a pool of spawned processes; the solver registry of the calling process (plug-ins and test
+solvers included) is installed in every worker.
+
+Output folder: ``out_dir`` is claimed through :func:`hops_graph.outputs.claim_output` with the
+bench's ownership test (:func:`~.manifest.is_bench_folder`): an existing non-empty folder is
+refused unless ``force``; with ``force`` only a bench folder (its ``manifest.json`` and nothing the
+bench does not write) is replaced, keeping its validated ``captures/`` cache
+(:func:`~.manifest.claim_bench_folder`). The manifest is written before anything else.
+
+Config overrides (``sets``, the CLI's ``--set KEY=VALUE``), routed by :func:`~.routing.route_sets`:
+``SOLVER.KEY=VALUE`` (``graph.camera.kernel=huber``) applies to that solver only; ``KEY=VALUE``
+applies to every selected solver whose config has ``KEY`` and is skipped, with one info line, for
+the others; a key no selected solver knows, or a value a solver refuses, is a
+:class:`~hops_graph.errors.ConfigError` before anything runs.
+
+Progress: one log line per finished run (``bench: 3/15 graph on drag-chair-s0: ok in 4.2 s``, or
+``...: FAILED: <message>`` as a warning), at INFO when stderr is not a terminal; on a terminal a
+progress bar is shown instead and the ok lines go to DEBUG.
 """
 from __future__ import annotations
 
@@ -27,6 +46,9 @@ log = logging.getLogger(__name__)
 DEFAULT_SOLVERS: tuple[str, ...] = ("hps", "hps-vol", "hops", "graph", "graph-window")
 #: Per-object measures recorded besides every overall measure.
 OBJECT_MEASURES: tuple[str, ...] = ("e_obj_cm", "contact_gap_cm")
+#: An object whose estimate moves less than this from its first pose (m, deg) counts as still.
+MOVE_M = 1e-3
+MOVE_DEG = 0.1
 
 
 @dataclass
@@ -50,15 +72,29 @@ class RunRecord:
     frames: int | None = None
     fps: float | None = None
     result_dir: str | None = None
+    #: Largest motion of any estimated object from its first pose: (metres, degrees); None when
+    #: the result has no object. A solver whose objects never move satisfies motion constraints
+    #: trivially, and the summary does not rank it on them.
+    object_motion: tuple[float, float] | None = None
 
     @property
     def ok(self) -> bool:
         return self.status == "ok"
 
+    @property
+    def moves_object(self) -> bool | None:
+        """Whether the solver moved an object (more than :data:`MOVE_M` or :data:`MOVE_DEG`)."""
+        if self.object_motion is None:
+            return None
+        return self.object_motion[0] > MOVE_M or self.object_motion[1] > MOVE_DEG
+
 
 @dataclass
 class BenchResult:
-    """A finished benchmark: its records (capture order, then solver order) and the files written."""
+    """A finished benchmark: its records (capture order, then solver order) and the files written.
+
+    :meth:`failures` lists the failed runs (empty when every run succeeded).
+    """
 
     suite: str
     out_dir: Path
@@ -72,6 +108,7 @@ class BenchResult:
     summary_path: Path | None = None
 
     def failures(self) -> list[RunRecord]:
+        """The runs that failed, in record order (each with its ``message``)."""
         return [r for r in self.records if not r.ok]
 
 
@@ -103,6 +140,25 @@ def _fill_measures(rec: RunRecord, metrics: dict) -> None:
                 _put(rec, f"objects.{name}.{k}", o[k], reasons.get(f"objects.{name}.{k}"))
 
 
+def object_motion(objects: dict) -> tuple[float, float] | None:
+    """Largest translation (m) and rotation (deg) of any object trajectory from its first pose."""
+    import numpy as np
+
+    best = None
+    for T in (objects or {}).values():
+        T = np.asarray(T, np.float64)
+        if T.ndim != 3 or T.shape[1:] != (4, 4) or not len(T):
+            continue
+        d = float(np.nanmax(np.linalg.norm(T[:, :3, 3] - T[0, :3, 3], axis=1)))
+        R = np.einsum("ji,njk->nik", T[0, :3, :3], T[:, :3, :3])
+        c = np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+        a = float(np.degrees(np.nanmax(np.arccos(c))))
+        best = (d, a) if best is None else (max(best[0], d), max(best[1], a))
+    if best is None or not all(math.isfinite(v) for v in best):
+        return None
+    return best
+
+
 def _failure_message(e: BaseException) -> str:
     msg = str(e).strip() or "(no message)"
     return f"{type(e).__name__}: {msg}"
@@ -129,6 +185,7 @@ def solve_one(capture, capture_name: str, solver: str, sets: Iterable[str] = (),
         if res.metrics is None:
             raise ConfigError(f"capture {capture_name} has no gt/: nothing to benchmark against")
         _fill_measures(rec, res.metrics)
+        rec.object_motion = object_motion(res.objects)
         rec.runtime_s = wall
         rec.fps = rec.frames / wall if wall > 0 else None
         _put(rec, "runtime_s", rec.runtime_s, None)
@@ -183,11 +240,15 @@ def _registry() -> dict:
 
 # ----------------------------------------------------------------------------- progress
 class _Progress:
-    """Logs every finished run; also a tqdm bar when stderr is a terminal."""
+    """One log line per finished run; a tqdm bar as well when stderr is a terminal.
+
+    Without a terminal (a log file, CI, a pipe) every finished run is an INFO line; with the bar
+    the ok lines go to DEBUG (the bar shows them) and failures stay warnings.
+    """
 
     def __init__(self, total: int, label: str):
         self.total, self.done, self.bar = total, 0, None
-        if sys.stderr.isatty():
+        if _stderr_is_terminal():
             try:
                 from tqdm import tqdm
 
@@ -197,12 +258,12 @@ class _Progress:
 
     def update(self, rec: RunRecord) -> None:
         self.done += 1
+        head = f"bench: {self.done}/{self.total} {rec.solver} on {rec.capture}"
         if rec.ok:
-            log.info("[%d/%d] %s on %s: ok, %.2f s (%d frames)", self.done, self.total, rec.solver,
-                     rec.capture, rec.runtime_s or 0.0, rec.frames or 0)
+            log.log(logging.DEBUG if self.bar is not None else logging.INFO, "%s: ok in %.1f s (%d frames)",
+                    head, rec.runtime_s or 0.0, rec.frames or 0)
         else:
-            log.warning("[%d/%d] %s on %s: failed: %s", self.done, self.total, rec.solver, rec.capture,
-                        rec.message)
+            log.warning("%s: FAILED: %s", head, " ".join(rec.message.split()))
         if self.bar is not None:
             self.bar.update(1)
             self.bar.set_postfix_str(f"{rec.solver} on {rec.capture}: {rec.status}")
@@ -210,6 +271,13 @@ class _Progress:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+def _stderr_is_terminal() -> bool:
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):  # replaced or closed stderr
+        return False
 
 
 def _capture_failed(spec: CaptureSpec, solvers: tuple[str, ...], e: BaseException) -> list[RunRecord]:
@@ -231,7 +299,7 @@ def _run_serial(specs, solvers, cache, results_dir, sets, progress) -> list[RunR
                 progress.update(rec)
             continue
         for s in solvers:
-            rec = solve_one(cap, spec.name, s, sets, results_dir / spec.name / s)
+            rec = solve_one(cap, spec.name, s, sets.get(s, ()), results_dir / spec.name / s)
             records.append(rec)
             progress.update(rec)
     return records
@@ -258,7 +326,7 @@ def _run_pool(specs, solvers, cache, results_dir, sets, progress, jobs) -> list[
                             progress.update(rec)
                         continue
                     for s in solvers:
-                        f = pool.submit(_solve_task, str(folder), spec.name, s, tuple(sets),
+                        f = pool.submit(_solve_task, str(folder), spec.name, s, tuple(sets.get(s, ())),
                                         str(results_dir / spec.name / s))
                         pending[f] = ("solve", spec, s)
                 else:
@@ -273,35 +341,82 @@ def _run_pool(specs, solvers, cache, results_dir, sets, progress, jobs) -> list[
     return [done[(spec.name, s)] for spec in specs for s in solvers]
 
 
+# ----------------------------------------------------------------------------- checks
+def check_solvers(solvers: Iterable[str], what: str = "--solvers") -> tuple[str, ...]:
+    """The solver names as a tuple; :class:`ConfigError` for none, an unknown one or a repeat."""
+    from ..solvers import solver_names
+
+    if isinstance(solvers, str):
+        solvers = [x.strip() for x in solvers.split(",") if x.strip()]
+    solvers = tuple(solvers)
+    known = solver_names()
+    if not solvers:
+        raise ConfigError(f"{what}: no solver given (known: {', '.join(known)})")
+    unknown = [s for s in solvers if s not in known]
+    if unknown:
+        raise ConfigError(f"{what}: unknown solver(s) {', '.join(map(repr, unknown))} (known: {', '.join(known)})")
+    twice = sorted({s for s in solvers if solvers.count(s) > 1})
+    if twice:
+        raise ConfigError(f"{what}: solver(s) {', '.join(map(repr, twice))} given more than once")
+    return solvers
+
+
+def _inputs(out: Path, *folders) -> list[Path]:
+    """The input folders that ``out`` must not be nor contain (ours inside ``out`` excluded)."""
+    ro = out.resolve()
+    keep = []
+    for f in folders:
+        if f is None:
+            continue
+        rf = Path(f).resolve()
+        if rf != ro and ro not in rf.parents:
+            keep.append(Path(f))
+    return keep
+
+
+def _bvh_input(suite_name: str, bvh_dir) -> Path | None:
+    if suite_name != "standard":
+        return None
+    from .suite import default_bvh_dir
+
+    return Path(bvh_dir) if bvh_dir is not None else default_bvh_dir()
+
+
 # ----------------------------------------------------------------------------- entry point
 def run_bench(suite_name: str, out_dir: str | Path, solvers: Iterable[str] = DEFAULT_SOLVERS, jobs: int = 1,
               cache_dir: str | Path | None = None, sets: Iterable[str] = (), *,
-              command: str | None = None, bvh_dir: str | Path | None = None) -> BenchResult:
+              command: str | None = None, bvh_dir: str | Path | None = None, force: bool = False) -> BenchResult:
     """Run ``solvers`` on every capture of suite ``suite_name``; write the report into ``out_dir``.
 
     ``jobs`` worker processes (1: in this process); ``cache_dir`` holds the simulated captures
-    (default ``out_dir/captures``); ``sets`` are solver config overrides (``key=value``) applied
-    to every solver (a key a solver does not know fails that solver's runs); ``command`` the
-    command line to record in the summary (default: this process's ``sys.argv``); ``bvh_dir``
-    where the ``standard`` suite looks for its CMU clips. Returns the :class:`BenchResult`, whose
-    ``summary_path`` names ``summary.md``. Raises :class:`ConfigError` for an unknown suite or
-    solver name or ``jobs < 1``; faults of single runs are recorded, not raised.
-    """
-    from ..solvers import solver_names
-    from .report import write_report
+    (default ``out_dir/captures``); ``sets`` are solver config overrides (``KEY=VALUE`` or
+    ``SOLVER.KEY=VALUE``), routed to the solvers whose config has the key (module docstring);
+    ``command`` the command line to record in the manifest and the summary (default: this
+    process's ``sys.argv``); ``bvh_dir`` where the ``standard`` suite looks for its CMU clips;
+    ``force`` replaces an existing bench folder ``out_dir`` (keeping its capture cache).
 
-    solvers = tuple(solvers)
+    Before any work, raises :class:`ConfigError` for an unknown suite or solver name, ``jobs < 1``
+    or an override no selected solver takes, and :class:`hops_graph.outputs.OutputError` for an
+    ``out_dir`` it must not write. Faults of single runs are recorded, not raised: the returned
+    :class:`BenchResult` lists them in :meth:`~BenchResult.failures` and its ``summary_path``
+    names ``summary.md``.
+    """
+    from .manifest import claim_bench_folder
+    from .report import process_command, write_report
+    from .routing import route_sets
+
+    solvers = check_solvers(solvers)
     sets = tuple(sets)
-    if not solvers:
-        raise ConfigError("run_bench: no solver given")
-    unknown = [s for s in solvers if s not in solver_names()]
-    if unknown:
-        raise ConfigError(f"unknown solver(s) {', '.join(map(repr, unknown))} (known: {', '.join(solver_names())})")
-    if not isinstance(jobs, int) or jobs < 1:
-        raise ConfigError(f"run_bench: jobs must be an integer >= 1, got {jobs!r}")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ConfigError(f"--jobs must be an integer >= 1, got {jobs!r}")
     specs, skipped = suite_with_skips(suite_name, bvh_dir)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    routed = route_sets(solvers, sets)
+    out = Path(out_dir) if str(out_dir).strip() else None
+    if out is None:
+        raise ConfigError("--out is empty: give the folder to write")
+    command = command or process_command()
+    claim_bench_folder(out, force=force, command=command,
+                       inputs=_inputs(out, cache_dir, _bvh_input(suite_name, bvh_dir)))
     cache = Path(cache_dir) if cache_dir is not None else out / "captures"
     results_dir = out / "results"
     log.info("bench %s: %d captures x %d solvers (%s), %d job(s), captures cached in %s", suite_name,
@@ -310,9 +425,9 @@ def run_bench(suite_name: str, out_dir: str | Path, solvers: Iterable[str] = DEF
     progress = _Progress(len(specs) * len(solvers), f"bench {suite_name}")
     try:
         if jobs == 1:
-            records = _run_serial(specs, solvers, cache, results_dir, sets, progress)
+            records = _run_serial(specs, solvers, cache, results_dir, routed, progress)
         else:
-            records = _run_pool(specs, solvers, cache, results_dir, sets, progress, jobs)
+            records = _run_pool(specs, solvers, cache, results_dir, routed, progress, jobs)
     finally:
         progress.close()
     wall = time.perf_counter() - t0
@@ -320,9 +435,10 @@ def run_bench(suite_name: str, out_dir: str | Path, solvers: Iterable[str] = DEF
             f"cache_dir={None if cache_dir is None else str(cache_dir)!r}, sets={sets!r})")
     result = BenchResult(suite=suite_name, out_dir=out, solvers=solvers, captures=specs, records=records,
                          skipped=skipped, meta={"wall_time_s": wall, "jobs": jobs, "cache_dir": str(cache),
-                                                "sets": list(sets), "call": call})
+                                                "sets": list(sets), "routed_sets": {s: list(p) for s, p in routed.items()},
+                                                "call": call})
     write_report(result, command=command)
     n_fail = len(result.failures())
-    log.info("bench %s: %d runs, %d failed, %.1f s; summary in %s", suite_name, len(records), n_fail, wall,
-             result.summary_path)
+    (log.warning if n_fail else log.info)("bench %s: %d runs, %d failed, %.1f s; summary in %s", suite_name,
+                                          len(records), n_fail, wall, result.summary_path)
     return result

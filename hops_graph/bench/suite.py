@@ -162,7 +162,14 @@ def _cached_digest(folder: Path) -> str | None:
 
 
 def ensure_capture(spec: CaptureSpec, cache_dir: str | Path) -> Path:
-    """The capture folder of ``spec`` under ``cache_dir``, simulated now unless cached with the same spec."""
+    """The capture folder of ``spec`` under ``cache_dir``, simulated now unless cached with the same spec.
+
+    A cached folder is one that holds :data:`SPEC_FILE`; one with another digest is simulated
+    again and replaced atomically (:func:`hops_graph.outputs.staged_dir`). A folder of that name
+    without :data:`SPEC_FILE` is not the cache's: it is never replaced, an
+    :class:`~hops_graph.outputs.OutputError` says so.
+    """
+    from ..outputs import OutputError, staged_dir
     from ..sim import simulate_to_folder
 
     folder = Path(cache_dir) / spec.name
@@ -170,10 +177,14 @@ def ensure_capture(spec: CaptureSpec, cache_dir: str | Path) -> Path:
     if (folder / "meta.json").exists() and _cached_digest(folder) == digest:
         log.debug("capture %s: cached in %s", spec.name, folder)
         return folder
+    if folder.is_symlink() or (folder.exists() and not (folder / SPEC_FILE).is_file()
+                               and not (folder.is_dir() and not any(folder.iterdir()))):
+        raise OutputError(f"--cache {cache_dir}: {folder} exists and is not a bench capture "
+                          f"(it has no {SPEC_FILE}); give another --cache folder")
     log.info("capture %s: simulating %s (seed %d%s) into %s", spec.name, spec.scenario, spec.seed,
              f", motion {Path(spec.motion_bvh).name}" if spec.motion_bvh else "", folder)
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    simulate_to_folder(folder, spec.scenario, spec.seed, spec.sim_config(), motion_bvh=spec.motion_bvh,
-                       overwrite=True, head_truth=spec.head_truth)
-    (folder / SPEC_FILE).write_text(json.dumps({"digest": digest, "spec": asdict(spec)}, indent=2))
+    with staged_dir(folder) as tmp:
+        simulate_to_folder(tmp, spec.scenario, spec.seed, spec.sim_config(), motion_bvh=spec.motion_bvh,
+                           overwrite=True, head_truth=spec.head_truth)
+        (tmp / SPEC_FILE).write_text(json.dumps({"digest": digest, "spec": asdict(spec)}, indent=2))
     return folder
