@@ -8,11 +8,14 @@ invalid write never leaves a half-written capture.
 """
 from __future__ import annotations
 
+import contextvars
 import json
 import logging
 import os
 import re
 import shutil
+import stat
+import unicodedata
 import uuid
 import zipfile
 from dataclasses import dataclass, field
@@ -21,7 +24,7 @@ from typing import Literal
 
 import numpy as np
 
-from . import FORMAT_NAME, FORMAT_VERSIONS
+from . import FORMAT_NAME, FORMAT_VERSIONS, limits
 from .errors import CaptureError
 
 log = logging.getLogger(__name__)
@@ -207,9 +210,13 @@ class GroundTruth:
         if self.points_dir is None:
             raise CaptureError("gt/points", "this capture has no ground-truth point clouds")
         path = self.points_dir / f"frame_{index}.npy"
-        if not path.exists():
+        if not os.path.lexists(path):
             raise CaptureError(path, "no point cloud for this frame", frame=index)
-        pts = _load_points_npy(path, index)
+        token = _ROOT.set(Path(os.path.realpath(self.points_dir.parent.parent)))
+        try:
+            pts = _load_points_npy(path, index)
+        finally:
+            _ROOT.reset(token)
         return np.asarray(pts, dtype=np.float64)
 
 
@@ -254,45 +261,216 @@ def _first_bad(mask: np.ndarray) -> int:
     return int(np.argmax(m))
 
 
-def _load_npz(path: Path) -> dict[str, np.ndarray]:
-    """Every array of an ``.npz`` archive, loaded without pickle; faults name the key."""
-    if not path.exists():
+#: The capture folder being read (set by :func:`read_capture`): every file it opens must resolve
+#: inside it (a symlink leading outside the capture is refused).
+_ROOT: contextvars.ContextVar[Path | None] = contextvars.ContextVar("hops_capture_root", default=None)
+#: Most members in one ``.npz`` archive (ours hold at most 8 arrays); more is not a capture file.
+MAX_NPZ_MEMBERS = 256
+#: Longest ``.ply`` header read before the data starts, bytes.
+MAX_PLY_HEADER_BYTES = 64 * 1024
+#: Characters that are not safe in a file name on some system (besides control characters).
+UNSAFE_NAME_CHARS = '/\\:*?"<>|'
+
+
+def _short(v, n: int = 60) -> str:
+    """A repr of ``v`` for a message: numbers with :g, long reprs cut to ``n`` characters."""
+    if isinstance(v, (float, np.floating)) and not isinstance(v, bool):
+        return f"{float(v):g}"
+    if isinstance(v, np.integer):
+        return str(int(v))
+    r = repr(v)
+    return r if len(r) <= n else r[:n - 3] + "..."
+
+
+def _file_kind(mode: int) -> str:
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO (named pipe)"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a regular file"
+
+
+def _inside_root(path: Path, what: str = "file") -> None:
+    """Refuse ``path`` when it resolves outside the capture being read (a symlink out of it)."""
+    root = _ROOT.get()
+    if root is None:
+        return
+    try:
+        real = Path(os.path.realpath(path))
+    except (OSError, ValueError, RuntimeError) as e:
+        _fail(path, f"cannot be resolved: {e}")
+    if real != root and root not in real.parents:
+        _fail(path, f"is a symlink leading outside the capture (to {real}); copy the {what} into the "
+                    "capture folder instead")
+
+
+def _check_file(path: Path) -> os.stat_result:
+    """``path`` must exist, resolve inside the capture and be a regular file (never opened
+    otherwise: a FIFO or ``/dev/zero`` would block or never end). Returns its stat."""
+    try:
+        st = os.stat(path)  # follows symlinks
+    except FileNotFoundError:
+        if os.path.islink(path):
+            _fail(path, f"is a symlink to {os.readlink(path)}, which does not exist")
         _fail(path, "required file is missing")
-    if not path.is_file():
-        _fail(path, "must be a file, found a folder")
-    if not zipfile.is_zipfile(path):
+    except (OSError, ValueError) as e:
+        _fail(path, f"cannot be read: {getattr(e, 'strerror', None) or e}")
+    if not stat.S_ISREG(st.st_mode):
+        kind = _file_kind(st.st_mode)
+        if kind == "a folder":
+            _fail(path, "must be a file, found a folder")
+        link = f" (a symlink to {os.path.realpath(path)})" if os.path.islink(path) else ""
+        _fail(path, f"is {kind}{link}, not a regular file")
+    _inside_root(path)
+    return st
+
+
+def _npy_header(fp, member_size: int, file: Path, key: str | None, frame: int | None = None):
+    """Read and check a ``.npy`` header from ``fp``: (shape, dtype, fortran order), refusing
+    object arrays, more than ``limits.MAX_ARRAY_ELEMENTS`` elements and data larger than the
+    ``member_size`` bytes the file or zip member holds, before anything is allocated."""
+    try:
+        version = np.lib.format.read_magic(fp)
+        if version == (1, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_1_0(fp)
+        elif version in ((2, 0), (3, 0)):
+            shape, fortran, dtype = np.lib.format.read_array_header_2_0(fp)
+        else:
+            raise ValueError(f"unsupported .npy version {version}")
+        offset = fp.tell()
+    except Exception as e:  # bad magic, bad header text, truncated
+        if key is not None and frame is None:
+            _fail(file, f"member is not a .npy array (numpy.savez writes one per key): {e}", key=key)
+        _fail(file, f"is not a readable .npy array: {e}", key=key, frame=frame)
+    if dtype.hasobject:
+        _fail(file, "holds an object array, which cannot be read without pickle (store numbers as "
+                    "float/int arrays and text as numpy unicode)", key=key, frame=frame)
+    n = 1
+    for d in shape:
+        n *= int(d)
+    if n > limits.MAX_ARRAY_ELEMENTS:
+        _fail(file, f"declares {n:.3g} elements (shape {tuple(int(d) for d in shape)}), more than the limit "
+                    f"of {limits.MAX_ARRAY_ELEMENTS:.3g} (hops_graph.limits.MAX_ARRAY_ELEMENTS)", key=key,
+              frame=frame)
+    if offset + n * dtype.itemsize > member_size:
+        _fail(file, f"is truncated: its header declares shape {tuple(int(d) for d in shape)} of {dtype} "
+                    f"({n * dtype.itemsize} bytes) but only {max(0, member_size - offset)} bytes follow",
+              key=key, frame=frame)
+    return shape, dtype, fortran
+
+
+def _load_npz(path: Path) -> dict[str, np.ndarray]:
+    """Every array of an ``.npz`` archive, loaded without pickle; faults name the key.
+
+    The zip's declared sizes and each member's ``.npy`` header are checked against
+    :mod:`hops_graph.limits` before a member is decompressed (decompression bombs, raw members,
+    headers that declare more data than the member holds)."""
+    st = _check_file(path)
+    try:
+        zf = zipfile.ZipFile(path)
+    except Exception:  # noqa: BLE001 (BadZipFile, truncated directory, bad offsets)
         _fail(path, "is not an .npz archive (write it with numpy.savez)")
     out: dict[str, np.ndarray] = {}
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            for k in z.files:
-                try:
-                    out[k] = z[k]
-                except ValueError as e:  # object arrays need pickle: refuse them
-                    _fail(path, f"holds an object array, which cannot be read without pickle "
-                                f"(store numbers as float/int arrays and text as numpy unicode): {e}", key=k)
-    except CaptureError:
-        raise
-    except Exception as e:  # zip errors, truncated files
-        _fail(path, f"is not a readable .npz file: {e}")
+    with zf:
+        infos = zf.infolist()
+        if len(infos) > MAX_NPZ_MEMBERS:
+            _fail(path, f"holds {len(infos)} members, more than an .npz of the format can "
+                        f"(at most {MAX_NPZ_MEMBERS})")
+        total = 0
+        for info in infos:
+            name = info.filename
+            key = name[:-4] if name.endswith(".npy") else name
+            size, csize = int(info.file_size), int(info.compress_size)
+            total += size
+            if size > limits.MAX_DECOMPRESSED_BYTES or total > limits.MAX_DECOMPRESSED_BYTES:
+                _fail(path, f"declares {max(size, total)} bytes once decompressed, more than the limit of "
+                            f"{limits.MAX_DECOMPRESSED_BYTES} bytes (hops_graph.limits.MAX_DECOMPRESSED_BYTES)",
+                      key=key)
+            if size > limits.BOMB_RATIO_FROM_BYTES and size > limits.MAX_COMPRESSION_RATIO * max(csize, 1):
+                _fail(path, f"decompresses {size / max(csize, 1):.0f}x ({csize} to {size} bytes), more than the "
+                            f"limit of {limits.MAX_COMPRESSION_RATIO}x (hops_graph.limits.MAX_COMPRESSION_RATIO): "
+                            "a decompression bomb, not numpy.savez output", key=key)
+            if csize > st.st_size:
+                _fail(path, f"is truncated: member of {csize} bytes in a file of {st.st_size} bytes", key=key)
+            if info.is_dir() or not name.endswith(".npy"):
+                _fail(path, f"member '{name[:60]}' is not a .npy array (stored raw); write the archive "
+                            "with numpy.savez", key=key)
+            try:
+                with zf.open(info) as f:
+                    shape, dtype, fortran = _npy_header(f, size, path, key)
+                with zf.open(info) as f:
+                    a = np.lib.format.read_array(f, allow_pickle=False)
+            except CaptureError:
+                raise
+            except Exception as e:  # noqa: BLE001 (CRC errors, truncated data, bad compression)
+                _fail(path, f"is not a readable .npz file: {e}", key=key)
+            out[key] = a
     return out
 
 
+def _json_depth_ok(data, limit: int) -> bool:
+    """True when ``data`` nests lists/dicts at most ``limit`` deep (iterative: no recursion)."""
+    stack = [(data, 1)]
+    while stack:
+        v, d = stack.pop()
+        if isinstance(v, dict):
+            if d > limit:
+                return False
+            stack.extend((x, d + 1) for x in v.values())
+        elif isinstance(v, list):
+            if d > limit:
+                return False
+            stack.extend((x, d + 1) for x in v)
+    return True
+
+
 def _load_json(path: Path) -> dict:
-    if not path.exists():
-        _fail(path, "required file is missing")
-    if not path.is_file():
-        _fail(path, "must be a file, found a folder")
+    st = _check_file(path)
+    if st.st_size > limits.MAX_JSON_BYTES:
+        _fail(path, f"is {st.st_size} bytes, more than the limit of {limits.MAX_JSON_BYTES} bytes for a JSON "
+                    "file (hops_graph.limits.MAX_JSON_BYTES)")
     try:
-        with open(path, encoding="utf-8") as f:
-            data = json.load(f)
-    except json.JSONDecodeError as e:
-        _fail(path, f"is not valid JSON (line {e.lineno}, column {e.colno}): {e.msg}")
+        with open(path, "rb") as f:
+            raw = f.read(limits.MAX_JSON_BYTES + 1)
+    except OSError as e:
+        _fail(path, f"cannot be read: {e.strerror or e}")
+    if len(raw) > limits.MAX_JSON_BYTES:
+        _fail(path, f"is more than the limit of {limits.MAX_JSON_BYTES} bytes for a JSON file "
+                    "(hops_graph.limits.MAX_JSON_BYTES)")
+    try:
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as e:
         _fail(path, f"is not UTF-8 text: {e}")
+    deep = (f"nests lists or objects deeper than the limit of {limits.MAX_NESTING_DEPTH} levels "
+            "(hops_graph.limits.MAX_NESTING_DEPTH)")
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as e:
+        _fail(path, f"is not valid JSON (line {e.lineno}, column {e.colno}): {e.msg}")
+    except RecursionError:
+        _fail(path, deep)
+    except ValueError as e:  # e.g. an integer of more than 4300 digits
+        _fail(path, f"is not valid JSON: {e}")
     if not isinstance(data, dict):
         _fail(path, "must hold a JSON object at the top level")
+    if not _json_depth_ok(data, limits.MAX_NESTING_DEPTH):
+        _fail(path, deep)
     return data
+
+
+def _number(v) -> float | None:
+    """``v`` as a finite float when it is a JSON number (not a bool), else None."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return None
+    try:
+        x = float(v)
+    except (OverflowError, ValueError):
+        return None
+    return x if np.isfinite(x) else None
 
 
 def _require(data: dict, key: str, file: Path):
@@ -339,15 +517,58 @@ def _check_array(data: dict, key: str, file: Path, shape: tuple, kind: str = "f"
     return a
 
 
-def _check_times(t: np.ndarray, file: Path, key: str = "t") -> None:
-    if t.shape[0] == 0:
+def _check_times(t: np.ndarray, file: Path, key: str = "t", rate: bool = True) -> None:
+    """Times: at least one, finite, within ``limits.MAX_ABS_TIME_S``, strictly increasing by at
+    least ``limits.MIN_TIME_STEP_S``, spanning at most ``limits.MAX_DURATION_S`` and
+    ``limits.MAX_FRAMES`` frames; with ``rate`` (a sensor stream, not the sparse localizations of an
+    object) the median rate within ``limits.MIN_RATE_HZ`` .. ``limits.MAX_RATE_HZ``."""
+    n = t.shape[0]
+    if n == 0:
         _fail(file, "is empty: at least one frame is required", key=key)
+    if n > limits.MAX_FRAMES:
+        _fail(file, f"holds {n} frames, more than the limit of {limits.MAX_FRAMES:.3g} "
+                    "(hops_graph.limits.MAX_FRAMES)", key=key)
     if not np.isfinite(t).all():
         _fail(file, "holds NaN or infinite times", key=key, frame=_first_bad(~np.isfinite(t)))
+    big = np.abs(t) > limits.MAX_ABS_TIME_S
+    if big.any():
+        k = _first_bad(big)
+        _fail(file, f"time {t[k]:g} s is beyond the limit of +-{limits.MAX_ABS_TIME_S:g} s "
+                    "(hops_graph.limits.MAX_ABS_TIME_S)", key=key, frame=k)
     d = np.diff(t)
     if (d <= 0).any():
         k = int(np.argmax(d <= 0)) + 1
-        _fail(file, f"times must be strictly increasing ({t[k - 1]!r} then {t[k]!r})", key=key, frame=k)
+        _fail(file, f"times must be strictly increasing ({t[k - 1]:.9g} s then {t[k]:.9g} s)", key=key, frame=k)
+    small = d < limits.MIN_TIME_STEP_S
+    if small.any():
+        k = int(np.argmax(small)) + 1
+        _fail(file, f"step of {d[k - 1]:g} s from the previous frame is below the limit of "
+                    f"{limits.MIN_TIME_STEP_S:g} s (hops_graph.limits.MIN_TIME_STEP_S)", key=key, frame=k)
+    duration = float(t[-1] - t[0])
+    if duration > limits.MAX_DURATION_S:
+        _fail(file, f"spans {duration:g} s ({t[0]:g} to {t[-1]:g} s), more than the limit of "
+                    f"{limits.MAX_DURATION_S:g} s (hops_graph.limits.MAX_DURATION_S)", key=key)
+    if rate and n > 1:
+        r = 1.0 / float(np.median(d))
+        if not limits.MIN_RATE_HZ <= r <= limits.MAX_RATE_HZ:
+            _fail(file, f"median rate {r:g} Hz is outside {limits.MIN_RATE_HZ:g} to {limits.MAX_RATE_HZ:g} Hz "
+                        "(hops_graph.limits.MIN_RATE_HZ, MAX_RATE_HZ)", key=key)
+
+
+def _check_positions(P: np.ndarray, file: Path, key: str, what: str = "position",
+                     per_frame: bool = True) -> None:
+    """Refuse coordinates beyond ``limits.MAX_POSITION_M`` (NaN rows are left to other checks);
+    ``P`` has the points along its last axis of 3, frames along axis 0."""
+    with np.errstate(invalid="ignore"):
+        big = np.abs(P) > limits.MAX_POSITION_M
+    if big.any():
+        k = _first_bad(big) if P.ndim > 1 else 0
+        v = float(np.abs(P[k][np.isfinite(P[k])]).max()) if P.ndim > 1 else float(np.abs(P).max())
+        msg = (f"{what} coordinate of {v:g} m is beyond the limit of +-{limits.MAX_POSITION_M:g} m "
+               "(hops_graph.limits.MAX_POSITION_M)")
+        if per_frame and P.ndim > 1:
+            _fail(file, msg, key=key, frame=k)
+        _fail(file, msg + (f" (row {k})" if P.ndim > 1 else ""), key=key)
 
 
 def _check_poses(T: np.ndarray, file: Path, key: str, allow_nan_rows: bool) -> np.ndarray:
@@ -365,6 +586,13 @@ def _check_poses(T: np.ndarray, file: Path, key: str, allow_nan_rows: bool) -> n
     P = T[full]
     idx = np.flatnonzero(full)
     if len(P):
+        with np.errstate(invalid="ignore"):
+            big = (np.abs(P[:, :3, 3]) > limits.MAX_POSITION_M).any(axis=1)
+        if big.any():
+            k = int(np.argmax(big))
+            _fail(file, f"translation coordinate of {np.abs(P[k, :3, 3]).max():g} m is beyond the limit of "
+                        f"+-{limits.MAX_POSITION_M:g} m (hops_graph.limits.MAX_POSITION_M)", key=key,
+                  frame=int(idx[k]))
         last = np.abs(P[:, 3, :] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=1)
         if (last > POSE_TOLERANCE).any():
             _fail(file, "last row of a pose must be [0 0 0 1]", key=key,
@@ -385,7 +613,7 @@ def _check_confidence(c: np.ndarray, valid: np.ndarray, file: Path) -> None:
         _fail(file, "holds NaN or infinite values", key="confidence", frame=_first_bad(~np.isfinite(c)))
     bad = (c < 0) | (c > 1)
     if bad.any():
-        _fail(file, f"must lie in [0, 1], got {c[_first_bad(bad)]!r}", key="confidence", frame=_first_bad(bad))
+        _fail(file, f"must lie in [0, 1], got {c[_first_bad(bad)]:g}", key="confidence", frame=_first_bad(bad))
     bad = ~valid & (c != 0)
     if bad.any():
         _fail(file, "must be 0 where the localization failed (NaN pose)", key="confidence",
@@ -402,7 +630,8 @@ def _parse_body(data: dict, file: Path) -> BodyStream:
         _fail(file, "must name at least one joint", key="joint_names")
     names_t = tuple(str(s) for s in names)
     if len(set(names_t)) != J:
-        dup = next(s for s in names_t if names_t.count(s) > 1)
+        seen: set[str] = set()
+        dup = next(s for s in names_t if s in seen or seen.add(s))
         _fail(file, f"joint names must be unique ('{dup}' repeats)", key="joint_names")
     parents = _check_array(data, "parents", file, (J,), kind="i", dims="(J,)").astype(np.int64)
     if parents[0] != -1:
@@ -416,11 +645,13 @@ def _parse_body(data: dict, file: Path) -> BodyStream:
         j = int(np.argmax(parents[1:] == -1)) + 1
         _fail(file, f"only joint 0 may have parent -1, joint {j} ('{names_t[j]}') has it too", key="parents")
     offsets = _check_array(data, "offsets", file, (J, 3), dims="(J,3)", per_frame=False)
+    _check_positions(offsets, file, "offsets", "offset", per_frame=False)
     if np.abs(offsets[0]).max() > POSE_TOLERANCE:
         log.warning("%s: offsets[0] of the root is %s, not zeros; forward kinematics ignores it "
                     "(put the root's position into root_translation)", file, offsets[0].tolist())
     rv = _check_array(data, "local_rotvec", file, (n, J, 3), dims="(N,J,3)")
     tr = _check_array(data, "root_translation", file, (n, 3), dims="(N,3)")
+    _check_positions(tr, file, "root_translation")
     return BodyStream(t, names_t, parents, offsets, rv, tr)
 
 
@@ -431,9 +662,10 @@ def _body_to_npz(b: BodyStream) -> dict[str, np.ndarray]:
             "root_translation": np.asarray(b.root_translation, np.float64)}
 
 
-def _parse_pose_stream(data: dict, file: Path, key: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _parse_pose_stream(data: dict, file: Path, key: str,
+                       rate: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     t = _check_array(data, "t", file, (None,), dims="(N,)")
-    _check_times(t, file)
+    _check_times(t, file, rate=rate)
     m = t.shape[0]
     T = _check_array(data, key, file, (m, 4, 4), finite=False, dims="(len(t),4,4)")
     valid = _check_poses(T, file, key, allow_nan_rows=True)
@@ -445,7 +677,7 @@ def _parse_pose_stream(data: dict, file: Path, key: str) -> tuple[np.ndarray, np
 def _parse_matrix(value, file: Path, key: str) -> np.ndarray:
     try:
         T = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError, RecursionError):
         _fail(file, "must be a 4x4 list of numbers", key=key)
     if T.shape != (4, 4):
         _fail(file, f"must be 4x4, got shape {T.shape}", key=key)
@@ -457,7 +689,7 @@ def _parse_matrix(value, file: Path, key: str) -> np.ndarray:
 
 
 def _parse_calib(path: Path) -> Calibration:
-    if not path.exists():
+    if not os.path.lexists(path):
         return Calibration()
     d = _load_json(path)
     unknown = sorted(set(d) - set(CALIB_KEYS))
@@ -471,9 +703,13 @@ def _parse_calib(path: Path) -> Calibration:
         c.T_world_imu = _parse_matrix(d["T_world_imu"], path, "T_world_imu")
     if d.get("camera_time_offset") is not None:
         v = d["camera_time_offset"]
-        if not isinstance(v, (int, float)) or isinstance(v, bool) or not np.isfinite(v):
-            _fail(path, f"must be a finite number of seconds, got {v!r}", key="camera_time_offset")
-        c.camera_time_offset = float(v)
+        x = _number(v)
+        if x is None:
+            _fail(path, f"must be a finite number of seconds, got {_short(v)}", key="camera_time_offset")
+        if abs(x) > limits.MAX_ABS_TIME_S:
+            _fail(path, f"offset {x:g} s is beyond the limit of +-{limits.MAX_ABS_TIME_S:g} s "
+                        "(hops_graph.limits.MAX_ABS_TIME_S)", key="camera_time_offset")
+        c.camera_time_offset = x
     return c
 
 
@@ -488,33 +724,68 @@ def _calib_to_json(c: Calibration) -> dict:
     return d
 
 
+def check_name(name, file, key: str | None = None, what: str = "name") -> str:
+    """``name`` as a string that is safe in file names: at most ``limits.MAX_NAME_CHARS``
+    characters, no control characters, none of ``/ \\ : * ? " < > |``; else CaptureError."""
+    if not isinstance(name, str):
+        _fail(file, f"{what} must be a string, got {type(name).__name__} {_short(name)}", key=key)
+    if not name.strip():
+        _fail(file, f"{what} must not be empty", key=key)
+    if len(name) > limits.MAX_NAME_CHARS:
+        _fail(file, f"{what} '{name[:40]}...' has {len(name)} characters, more than the limit of "
+                    f"{limits.MAX_NAME_CHARS} (hops_graph.limits.MAX_NAME_CHARS): file names made from it "
+                    "would be too long", key=key)
+    bad = [c for c in name if c in UNSAFE_NAME_CHARS or unicodedata.category(c) in ("Cc", "Cs")]
+    if bad:
+        _fail(file, f"{what} {_short(name)} holds {_short(bad[0])}, which is not safe in a file name "
+                    f"(control characters and {' '.join(UNSAFE_NAME_CHARS)} are refused)", key=key)
+    return name
+
+
 def _parse_meta(path: Path) -> Meta:
     d = _load_json(path)
     fmt = _require(d, "format", path)
     if fmt != FORMAT_NAME:
-        _fail(path, f"unknown format '{fmt}', expected '{FORMAT_NAME}'", key="format")
+        _fail(path, f"unknown format {_short(fmt)}, expected '{FORMAT_NAME}'", key="format")
     ver = _require(d, "version", path)
-    if ver not in FORMAT_VERSIONS or isinstance(ver, bool):
-        known = ", ".join(str(v) for v in FORMAT_VERSIONS)
-        _fail(path, f"unknown version {ver!r}: this reader knows version {known}", key="version")
-    name = d.get("name", path.parent.name)
+    known = ", ".join(str(v) for v in FORMAT_VERSIONS)
+    if type(ver) is not int:
+        _fail(path, f"must be the integer {known}, got {type(ver).__name__} {_short(ver)}", key="version")
+    if ver not in FORMAT_VERSIONS:
+        _fail(path, f"unknown version {ver}: this reader knows version {known}", key="version")
+    if "name" in d:
+        name = check_name(d["name"], path, key="name", what="sequence name")
+    else:
+        name = check_name(path.parent.name, path, key="name",
+                          what="sequence name (the folder's name, as meta.json has no 'name')")
     roles = _require(d, "body_roles", path)
     if not isinstance(roles, dict):
         _fail(path, "must map role names to joint names", key="body_roles")
     for r in ROLES:
         if r not in roles:
             _fail(path, f"role '{r}' is missing (roles needed: {', '.join(ROLES)})", key=f"body_roles.{r}")
-        if not isinstance(roles[r], str):
-            _fail(path, f"must be a joint name, got {roles[r]!r}", key=f"body_roles.{r}")
+    for r, j in roles.items():
+        if not isinstance(j, str):
+            _fail(path, f"must be a joint name, got {_short(j)}", key=f"body_roles.{r}")
     extra = {k: v for k, v in d.items() if k not in ("format", "version", "name", "body_roles")}
-    return Meta(name=str(name), body_roles=dict(roles), format=fmt, version=int(ver), extra=extra)
+    return Meta(name=name, body_roles=dict(roles), format=fmt, version=ver, extra=extra)
+
+
+_HAND_ROLES = {"left": ("left_hand",), "right": ("right_hand",), "both": ("left_hand", "right_hand")}
 
 
 def _parse_contacts(path: Path, objects: dict[str, SceneObject], t_body: np.ndarray) -> list[ContactInterval]:
+    """``contacts.json``; each interval must span at least one body frame step, a hand may not be
+    in two intervals at once, and there are at most N/2 intervals for N body frames."""
     d = _load_json(path)
     items = _require(d, "intervals", path)
     if not isinstance(items, list):
         _fail(path, "must be a list of intervals", key="intervals")
+    n = len(t_body)
+    if len(items) > n // 2:
+        _fail(path, f"holds {len(items)} intervals, more than the {n // 2} that {n} body frames allow "
+                    "(each interval spans at least one body frame step)", key="intervals")
+    dt = float(np.median(np.diff(t_body))) if n > 1 else None
     out = []
     for i, it in enumerate(items):
         key = f"intervals[{i}]"
@@ -524,46 +795,123 @@ def _parse_contacts(path: Path, objects: dict[str, SceneObject], t_body: np.ndar
             if k not in it:
                 _fail(path, "required key is missing", key=f"{key}.{k}")
         if not isinstance(it["object"], str) or it["object"] not in objects:
-            _fail(path, f"names object '{it['object']}', which has no objects/{it['object']}/ folder",
+            o = it["object"] if isinstance(it["object"], str) else _short(it["object"])
+            _fail(path, f"names object '{str(o)[:60]}', which has no objects/{str(o)[:60]}/ folder",
                   key=f"{key}.object")
+        se = []
         for k in ("start", "end"):
-            v = it[k]
-            if not isinstance(v, (int, float)) or isinstance(v, bool) or not np.isfinite(v):
-                _fail(path, f"must be a finite time in seconds, got {v!r}", key=f"{key}.{k}")
+            x = _number(it[k])
+            if x is None:
+                _fail(path, f"must be a finite time in seconds, got {_short(it[k])}", key=f"{key}.{k}")
+            se.append(x)
         if not isinstance(it["hands"], str) or it["hands"] not in HANDS:
-            _fail(path, f"must be one of {', '.join(HANDS)}, got {it['hands']!r}", key=f"{key}.hands")
-        s, e = float(it["start"]), float(it["end"])
+            _fail(path, f"must be one of {', '.join(HANDS)}, got {_short(it['hands'])}", key=f"{key}.hands")
+        s, e = se
         if not s < e:
-            _fail(path, f"start ({s}) must be before end ({e})", key=key)
+            _fail(path, f"start ({s:g} s) must be before end ({e:g} s)", key=key)
         if s < t_body[0] - TIME_TOLERANCE or e > t_body[-1] + TIME_TOLERANCE:
-            _fail(path, f"interval [{s}, {e}] s lies outside the recording "
-                        f"[{t_body[0]}, {t_body[-1]}] s of body.npz", key=key)
-        out.append(ContactInterval(str(it["object"]), s, e, str(it["hands"])))
+            _fail(path, f"interval [{s:g}, {e:g}] s lies outside the recording "
+                        f"[{t_body[0]:g}, {t_body[-1]:g}] s of body.npz", key=key)
+        if dt is None:
+            _fail(path, f"interval [{s:g}, {e:g}] s cannot span a body frame step: body.npz has a single frame",
+                  key=key)
+        if e - s < dt * (1.0 - 1e-6):
+            _fail(path, f"interval [{s:.9g}, {e:.9g}] s lasts {e - s:g} s, shorter than one body frame step "
+                        f"({dt:g} s): an interval must span at least one step", key=key)
+        out.append(ContactInterval(it["object"], s, e, it["hands"]))
     for name in objects:
         mine = sorted((i for i, c in enumerate(out) if c.object == name), key=lambda i: (out[i].start, i))
         for i, j in zip(mine, mine[1:]):
             a, b = out[i], out[j]
             if b.start < a.end:
-                _fail(path, f"intervals of object '{name}' overlap (intervals[{i}] [{a.start}, {a.end}] and "
-                            f"intervals[{j}] [{b.start}, {b.end}])", key=f"intervals[{max(i, j)}]")
+                _fail(path, f"intervals of object '{name}' overlap (intervals[{i}] [{a.start:g}, {a.end:g}] s and "
+                            f"intervals[{j}] [{b.start:g}, {b.end:g}] s)", key=f"intervals[{max(i, j)}]")
+    for role in ("left_hand", "right_hand"):
+        mine = sorted((i for i, c in enumerate(out) if role in _HAND_ROLES[c.hands]),
+                      key=lambda i: (out[i].start, i))
+        for i, j in zip(mine, mine[1:]):
+            a, b = out[i], out[j]
+            if b.start < a.end:
+                _fail(path, f"the {role.replace('_', ' ')} touches two objects at once: intervals[{i}] "
+                            f"('{a.object}', [{a.start:g}, {a.end:g}] s) and intervals[{j}] ('{b.object}', "
+                            f"[{b.start:g}, {b.end:g}] s) overlap", key=f"intervals[{max(i, j)}]")
     return out
 
 
+#: Model file formats read (single-file formats: no archive is unpacked, no other file followed).
+MODEL_SUFFIXES = (".ply", ".obj", ".stl", ".off")
+_PLY_SIZES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2, "int16": 2, "uint16": 2,
+              "int": 4, "uint": 4, "int32": 4, "uint32": 4, "float": 4, "float32": 4, "double": 8, "float64": 8}
+
+
+def _check_ply_header(path: Path, size: int) -> None:
+    """Refuse a PLY whose header declares more elements than ``limits.MAX_ARRAY_ELEMENTS`` or more
+    data than the file holds, before a reader allocates it (files that are not PLY pass)."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(MAX_PLY_HEADER_BYTES)
+    except OSError as e:
+        _fail(path, f"cannot be read: {e.strerror or e}")
+    if not head.startswith(b"ply"):
+        return
+    end = head.find(b"end_header")
+    if end < 0:
+        _fail(path, f"PLY header has no end_header within its first {MAX_PLY_HEADER_BYTES} bytes")
+    binary = False
+    total = 0
+    min_bytes = 0
+    count = 0
+    for line in head[:end].decode("ascii", "replace").splitlines():
+        w = line.split()
+        if not w:
+            continue
+        if w[0] == "format" and len(w) > 1:
+            binary = w[1].startswith("binary")
+        elif w[0] == "element":
+            try:
+                count = int(w[2])
+            except (IndexError, ValueError):
+                _fail(path, f"PLY header line {_short(line)} does not give an element count")
+            if count < 0:
+                _fail(path, f"PLY header declares a negative element count: {_short(line)}")
+        elif w[0] == "property":
+            total += count
+            if len(w) >= 3 and w[1] == "list":
+                min_bytes += count * _PLY_SIZES.get(w[2], 1)
+            else:
+                min_bytes += count * (_PLY_SIZES.get(w[1], 1) if binary else 1)
+        if total > limits.MAX_ARRAY_ELEMENTS:
+            _fail(path, f"PLY header declares more than {limits.MAX_ARRAY_ELEMENTS:.3g} values, the limit "
+                        "(hops_graph.limits.MAX_ARRAY_ELEMENTS)")
+    if min_bytes > size - end:
+        _fail(path, f"is truncated: its PLY header declares at least {min_bytes} bytes of data, the file "
+                    f"holds {max(0, size - end)}")
+
+
 def _read_model(path: Path) -> ObjectModel:
-    if not path.exists():
+    if not os.path.lexists(path):
         _fail(path, "object model file is missing")
+    if path.suffix.lower() not in MODEL_SUFFIXES:
+        _fail(path, f"model file must be one of {', '.join(MODEL_SUFFIXES)}, got '{path.suffix or path.name}'")
+    st = _check_file(path)
+    _check_ply_header(path, st.st_size)
     import trimesh  # heavy: imported on use
 
     try:
         geom = trimesh.load(path, process=False, force=None)
-    except Exception as e:
-        _fail(path, f"cannot be read as a mesh or point cloud: {e}")
-    if isinstance(geom, trimesh.Scene):
-        geom = geom.to_geometry() if hasattr(geom, "to_geometry") else geom.dump(concatenate=True)
-    v = np.asarray(geom.vertices, dtype=np.float64)
-    if v.ndim != 2 or v.shape[0] == 0 or not np.isfinite(v).all():
+        if isinstance(geom, trimesh.Scene):
+            geom = geom.to_geometry() if hasattr(geom, "to_geometry") else geom.dump(concatenate=True)
+        v = np.asarray(geom.vertices, dtype=np.float64)
+        faces = getattr(geom, "faces", None)
+        faces = np.asarray(faces, dtype=np.int64) if faces is not None and len(faces) else None
+    except Exception as e:  # noqa: BLE001 (trimesh raises many kinds on broken files)
+        _fail(path, f"cannot be read as a mesh or point cloud: {str(e)[:200]}")
+    if v.ndim != 2 or v.shape[0] == 0 or v.shape[1] != 3 or not np.isfinite(v).all():
         _fail(path, "must hold at least one finite vertex")
-    faces = np.asarray(geom.faces, dtype=np.int64) if getattr(geom, "faces", None) is not None and len(geom.faces) else None
+    _check_positions(v, path, None, "vertex", per_frame=False)
+    if faces is not None and (faces.ndim != 2 or faces.shape[1] != 3 or faces.min() < 0
+                              or faces.max() >= len(v)):
+        _fail(path, f"faces must be triangles indexing the {len(v)} vertices")
     return ObjectModel(v, faces)
 
 
@@ -603,22 +951,29 @@ def _write_model(path: Path, model: ObjectModel) -> None:
 
 def read_points_file(path: Path) -> np.ndarray:
     """Points (P,3) of a PLY/PCD/XYZ file via Open3D (the vertices for a mesh)."""
+    path = Path(path)
+    if not os.path.lexists(path):
+        _fail(path, "file is missing")
+    st = _check_file(path)
+    _check_ply_header(path, st.st_size)
     import open3d as o3d
 
-    path = Path(path)
-    if not path.exists():
-        _fail(path, "file is missing")
-    pc = o3d.io.read_point_cloud(str(path))
-    pts = np.asarray(pc.points, dtype=np.float64)
-    if len(pts) == 0:
-        mesh = o3d.io.read_triangle_mesh(str(path))
-        pts = np.asarray(mesh.vertices, dtype=np.float64)
+    try:
+        pc = o3d.io.read_point_cloud(str(path))
+        pts = np.asarray(pc.points, dtype=np.float64)
+        if len(pts) == 0:
+            mesh = o3d.io.read_triangle_mesh(str(path))
+            pts = np.asarray(mesh.vertices, dtype=np.float64)
+    except Exception as e:  # noqa: BLE001
+        _fail(path, f"cannot be read as a point cloud: {str(e)[:200]}")
     if len(pts) == 0:
         _fail(path, "holds no points (or is not a point-cloud file Open3D reads)")
     finite = np.isfinite(pts).all(axis=1)
     if not finite.any():
         _fail(path, "holds no finite points")
-    return pts[finite]
+    pts = pts[finite]
+    _check_positions(pts, path, None, "point", per_frame=False)
+    return pts
 
 
 def _write_points_file(path: Path, pts: np.ndarray) -> None:
@@ -626,12 +981,13 @@ def _write_points_file(path: Path, pts: np.ndarray) -> None:
 
 
 def _parse_object(folder: Path) -> SceneObject:
-    name = folder.name
+    name = check_name(folder.name, folder, what="object name (the folder's name)")
+    _inside_root(folder, "object folder")
     jpath = folder / "object.json"
     d = _load_json(jpath)
     motion = _require(d, "motion", jpath)
-    if motion not in MOTIONS:
-        _fail(jpath, f"must be one of {', '.join(MOTIONS)}, got {motion!r}", key="motion")
+    if not isinstance(motion, str) or motion not in MOTIONS:
+        _fail(jpath, f"must be one of {', '.join(MOTIONS)}, got {_short(motion)}", key="motion")
     hinge = None
     if motion == "hinge":
         h = _require(d, "hinge", jpath)
@@ -642,11 +998,11 @@ def _parse_object(folder: Path) -> SceneObject:
             if k not in h:
                 _fail(jpath, "required key is missing", key=f"hinge.{k}")
             v = h[k]
-            ok = (isinstance(v, list) and len(v) == 3
-                  and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v))
-            if not ok or not np.isfinite(np.asarray(v, np.float64)).all():
-                _fail(jpath, f"must be a list of 3 finite numbers, got {v!r}", key=f"hinge.{k}")
-            vec[k] = np.asarray(v, np.float64)
+            xs = [_number(x) for x in v] if isinstance(v, list) and len(v) == 3 else None
+            if xs is None or any(x is None for x in xs):
+                _fail(jpath, f"must be a list of 3 finite numbers, got {_short(v)}", key=f"hinge.{k}")
+            vec[k] = np.asarray(xs, np.float64)
+        _check_positions(vec["point"], jpath, "hinge.point", "hinge point", per_frame=False)
         norm = np.linalg.norm(vec["axis"])
         if norm < 1e-9:
             _fail(jpath, "hinge axis must not be zero", key="hinge.axis")
@@ -656,12 +1012,14 @@ def _parse_object(folder: Path) -> SceneObject:
                     jpath, motion)
     model_file = d.get("model", "model.ply")
     if not isinstance(model_file, str) or not model_file:
-        _fail(jpath, f"must be a file name, got {model_file!r}", key="model")
+        _fail(jpath, f"must be a file name, got {_short(model_file)}", key="model")
+    if len(model_file) > 255 or any(unicodedata.category(c) in ("Cc", "Cs") for c in model_file):
+        _fail(jpath, f"must be a plain file name, got {_short(model_file)}", key="model")
     if Path(model_file).is_absolute() or ".." in Path(model_file).parts:
         _fail(jpath, f"must be a file inside objects/{name}/, got {model_file!r}", key="model")
     model = _read_model(folder / model_file)
     lpath = folder / "localizations.npz"
-    t, T, c = _parse_pose_stream(_load_npz(lpath), lpath, "T_world_object")
+    t, T, c = _parse_pose_stream(_load_npz(lpath), lpath, "T_world_object", rate=False)
     return SceneObject(name, motion, model, ObjectLocalizations(t, T, c), hinge, model_file)
 
 
@@ -669,22 +1027,32 @@ _POINTS_NAME = re.compile(r"frame_(\d+)\.npy")
 
 
 def _load_points_npy(path: Path, index: int, mmap: bool = False) -> np.ndarray:
-    """A ``gt/points/frame_<index>.npy`` array, checked to be float (P,3), without pickle."""
+    """A ``gt/points/frame_<index>.npy`` array, checked to be float (P,3), without pickle (the
+    header is checked against ``limits`` and the file's size before anything is loaded)."""
+    st = _check_file(path)
+    try:
+        with open(path, "rb") as f:
+            _npy_header(f, st.st_size, path, None, frame=index)
+    except OSError as e:
+        _fail(path, f"cannot be read: {e.strerror or e}", frame=index)
     try:
         a = np.load(path, allow_pickle=False, mmap_mode="r" if mmap else None)
     except ValueError as e:
         _fail(path, f"cannot be read without pickle (object arrays are not allowed) or is not an .npy "
                     f"array: {e}", frame=index)
-    except Exception as e:
+    except Exception as e:  # noqa: BLE001
         _fail(path, f"is not a readable .npy file: {e}", frame=index)
     if not isinstance(a, np.ndarray) or a.dtype.kind not in "fiu" or a.ndim != 2 or a.shape[1] != 3:
         what = f"dtype {a.dtype}, shape {a.shape}" if isinstance(a, np.ndarray) else type(a).__name__
         _fail(path, f"must be a float array of shape (P,3), got {what}", frame=index)
+    if not mmap:
+        _check_positions(np.asarray(a, np.float64), path, None, "point", per_frame=False)
     return a
 
 
 def _parse_gt_points(pdir: Path, n_frames: int) -> tuple[int, ...]:
     frames = []
+    _inside_root(pdir, "folder")
     for f in sorted(pdir.iterdir()):
         if f.suffix != ".npy":
             continue
@@ -705,6 +1073,7 @@ def _parse_gt(folder: Path, body: BodyStream, object_names) -> GroundTruth:
     objects = {}
     odir = folder / "objects"
     if odir.is_dir():
+        _inside_root(odir, "folder")
         for f in sorted(odir.glob("*.npz")):
             if f.stem not in object_names:
                 _fail(f, f"is the truth of object '{f.stem}', which has no objects/{f.stem}/ folder")
@@ -717,7 +1086,7 @@ def _parse_gt(folder: Path, body: BodyStream, object_names) -> GroundTruth:
             off = np.abs(t - body.t) > TIME_TOLERANCE
             if off.any():
                 k = _first_bad(off)
-                _fail(f, f"must be the body clock: {t[k]!r} s where body.npz has {body.t[k]!r} s",
+                _fail(f, f"must be the body clock: {t[k]:.9g} s where body.npz has {body.t[k]:.9g} s",
                       key="t", frame=k)
             T = _check_array(d, "T_world_object", f, (t.shape[0], 4, 4), dims="(N,4,4)")
             _check_poses(T, f, "T_world_object", allow_nan_rows=False)
@@ -731,19 +1100,43 @@ def _parse_gt(folder: Path, body: BodyStream, object_names) -> GroundTruth:
 
 
 def read_capture(path: str | Path, load_gt: bool = True) -> Capture:
-    """Load and validate a capture folder; raises :class:`CaptureError` on the first fault."""
+    """Load and validate a capture folder; raises :class:`CaptureError` on the first fault.
+
+    Every file it opens must be a regular file inside the folder (a symlink leading outside the
+    capture, a FIFO or a device is refused before it is opened), and every size, range and rate
+    must lie within :mod:`hops_graph.limits`."""
     root = Path(path)
-    if not root.is_dir():
+    try:
+        is_dir = root.is_dir()
+    except (OSError, ValueError):
+        is_dir = False
+    if not is_dir:
         _fail(root, "is not a capture folder (no such directory)")
+    token = _ROOT.set(Path(os.path.realpath(root)))
+    try:
+        return _read_capture(root, load_gt)
+    except CaptureError:
+        raise
+    except RecursionError:
+        _fail(root, "holds data nested too deeply to read")
+    except (ValueError, TypeError, IndexError, KeyError, AttributeError, OverflowError, OSError,
+            zipfile.BadZipFile, MemoryError) as e:  # a safety net: every fault above has its own message
+        log.debug("unexpected fault reading %s", root, exc_info=True)
+        _fail(root, f"cannot be read ({type(e).__name__}: {str(e)[:200]})")
+    finally:
+        _ROOT.reset(token)
+
+
+def _read_capture(root: Path, load_gt: bool) -> Capture:
     meta = _parse_meta(root / "meta.json")
     bpath = root / "body.npz"
     body = _parse_body(_load_npz(bpath), bpath)
     for role, joint in meta.body_roles.items():
         if joint not in body.joint_names:
-            _fail(root / "meta.json", f"names joint '{joint}', which body.npz does not have",
+            _fail(root / "meta.json", f"names joint '{joint[:60]}', which body.npz does not have",
                   key=f"body_roles.{role}")
     cpath = root / "camera.npz"
-    if cpath.exists():
+    if os.path.lexists(cpath):
         t, T, c = _parse_pose_stream(_load_npz(cpath), cpath, "T_world_camera")
         camera = CameraStream(t, T, c)
     else:  # a capture without head-camera localizations (an import of IMU data alone)
@@ -751,12 +1144,16 @@ def read_capture(path: str | Path, load_gt: bool = True) -> Capture:
     objects = {}
     odir = root / "objects"
     if odir.is_dir():
+        _inside_root(odir, "folder")
         for folder in sorted(p for p in odir.iterdir() if p.is_dir() and not p.name.startswith(".")):
             objects[folder.name] = _parse_object(folder)
     contacts = _parse_contacts(root / "contacts.json", objects, body.t)
-    scene = read_points_file(root / "scene.ply") if (root / "scene.ply").exists() else None
+    scene = read_points_file(root / "scene.ply") if os.path.lexists(root / "scene.ply") else None
     calib = _parse_calib(root / "calib.json")
-    gt = _parse_gt(root / "gt", body, objects) if load_gt and (root / "gt").is_dir() else None
+    gt = None
+    if load_gt and (root / "gt").is_dir():
+        _inside_root(root / "gt", "folder")
+        gt = _parse_gt(root / "gt", body, objects)
     log.debug("read capture %s: %d body frames, %d camera frames, %d objects",
               root, body.n_frames, len(camera.t), len(objects))
     return Capture(meta, body, camera, contacts, objects, scene, calib, gt, root)
