@@ -22,6 +22,7 @@ from conftest import OBJECT_NAME, make_tiny_capture
 from hops_graph.bvh import Y_UP_TO_Z_UP, read_bvh
 from hops_graph.capture import (BodyStream, Hinge, ObjectLocalizations, ObjectModel, SceneObject,
                                 read_capture, write_capture)
+from hops_graph.outputs import OutputError
 from hops_graph.errors import CaptureError, ConfigError, HopsError
 from hops_graph.geometry import make_pose, rot_z, rotvec_to_matrix, transform_points, tum_to_pose
 from hops_graph.io import exporters
@@ -191,7 +192,7 @@ def test_export_tum(demo, tmp_path):
         np.testing.assert_allclose(t, res.t[keep], rtol=0, atol=1e-9)
         np.testing.assert_allclose(T[:, :3, 3], ref[keep, :3, 3], rtol=0, atol=1e-9)
         np.testing.assert_allclose(T[:, :3, :3], ref[keep, :3, :3], rtol=0, atol=5e-9)
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(p.name for p in files)
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(["export.json", *(p.name for p in files)])
 
 
 def test_export_tum_frames_selects_rows(demo, tmp_path):
@@ -280,7 +281,7 @@ def test_export_ply_default_frames_include_contacts(chair, drag_chair, tmp_path)
 def test_export_ply_without_a_capture_is_a_clear_error(demo, tmp_path):
     lone = tmp_path / "lone" / "res"
     shutil.copytree(demo / "res", lone)
-    with pytest.raises(CaptureError, match="pass capture=") as e:
+    with pytest.raises(CaptureError, match="pass --capture CAPTURE") as e:
         exporters.export_result(lone, "ply", tmp_path / "out")
     assert e.value.key == "capture" and e.value.file.endswith("stats.json")
     assert not (tmp_path / "out").exists()
@@ -342,25 +343,33 @@ def test_bad_requests_raise_one_clear_error(demo, tmp_path):
     with pytest.raises(ConfigError):
         exporters.export_result(demo / "res", "tum", tmp_path / "o", frames=[1.5])
     (tmp_path / "file").write_text("x")
-    with pytest.raises(CaptureError, match="not a folder"):
+    with pytest.raises(OutputError, match="not a folder"):
         exporters.export_result(demo / "res", "tum", tmp_path / "file")
     assert not (tmp_path / "o").exists()
     assert issubclass(CaptureError, HopsError) and issubclass(ConfigError, HopsError)
     assert exporters.FORMATS == ("tum", "bvh", "ply", "ireplica")
 
 
-def test_existing_output_needs_overwrite(demo, tmp_path):
+def test_existing_output_needs_force_and_must_be_ours(demo, tmp_path):
     out = tmp_path / "o"
     out.mkdir()
     (out / "root.tum").write_text("keep me\n")
-    with pytest.raises(CaptureError, match="overwrite=True") as e:
+    with pytest.raises(OutputError, match="give a new folder") as e:
         exporters.export_result(demo / "res", "tum", out)
-    assert e.value.file.endswith("root.tum")
+    assert "--force" not in str(e.value)  # not ours: --force would not help either
+    with pytest.raises(OutputError, match="not replaced even with --force"):
+        exporters.export_result(demo / "res", "tum", out, overwrite=True)
     assert sorted(p.name for p in out.iterdir()) == ["root.tum"]  # nothing else, no temporaries
     assert (out / "root.tum").read_text() == "keep me\n"
-    files = exporters.export_result(demo / "res", "tum", out, overwrite=True)
-    assert len(files) == 4 and (out / "root.tum").read_text() != "keep me\n"
-    assert sorted(p.name for p in out.iterdir()) == sorted(p.name for p in files)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
+    mine = tmp_path / "mine"
+    files = exporters.export_result(demo / "res", "tum", mine)
+    with pytest.raises(OutputError, match="pass --force"):
+        exporters.export_result(demo / "res", "tum", mine)
+    again = exporters.export_result(demo / "res", "tum", mine, overwrite=True)
+    assert [p.name for p in again] == [p.name for p in files]
+    assert sorted(p.name for p in mine.iterdir()) == sorted(["export.json", *(p.name for p in files)])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine", "o"]  # no temporaries left
 
 
 def test_failure_midway_leaves_nothing(demo, tmp_path, monkeypatch):
@@ -378,3 +387,4 @@ def test_failure_midway_leaves_nothing(demo, tmp_path, monkeypatch):
     with pytest.raises(RuntimeError, match="disk full"):
         exporters.export_result(demo / "res", "ply", out, frames=[0, 1], capture=demo / "capture")
     assert list(out.iterdir()) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]  # the staging folder is gone

@@ -129,7 +129,7 @@ def test_run_writes_the_result_folder_and_evaluate_agrees(drag_chair, tmp_path):
     tum = np.loadtxt(out / "head.tum")
     assert tum.shape == (n, 8) and np.allclose(tum[:, 1:4], z["T_world_head"][:, :3, 3], atol=1e-8)
     before = json.loads((out / "metrics.json").read_text())["overall"]
-    again = evaluate_folder(out, drag_chair)["overall"]
+    again = evaluate_folder(out, drag_chair, overwrite=True)["overall"]
     for k in ("head_ate_m", "e_obj_cm", "contact_gap_cm", "mpjpe_cm"):
         assert again[k] == pytest.approx(before[k], rel=1e-6, abs=1e-9)
     # the saved config reproduces the run

@@ -27,10 +27,10 @@ def _rot_close(A, B, tol=1e-9):
 def test_bvh_and_tum_export_then_import(result, tmp_path):
     res = read_result(result)
     ex = tmp_path / "ex"
-    export_result(result, "bvh", ex)
-    export_result(result, "tum", ex, overwrite=True)
+    export_result(result, "bvh", tmp_path / "ex-bvh")
+    export_result(result, "tum", ex)
     cap_dir = tmp_path / "cap"
-    rep = import_capture("tum", [ex / "head.tum"], cap_dir, body=str(ex / "body.bvh"))
+    rep = import_capture("tum", [ex / "head.tum"], cap_dir, body=str(tmp_path / "ex-bvh" / "body.bvh"))
     cap = read_capture(rep.path)
     # the head-camera stream is the exported head path, pose for pose
     np.testing.assert_allclose(cap.camera.t, res.t, atol=1e-9)

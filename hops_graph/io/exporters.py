@@ -77,8 +77,15 @@ class _Staging:
     :func:`export_result` swaps in whole); ``names`` lists what was written, in order.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, tmp: Path | None = None, dest: Path | None = None) -> None:
         self.names: list[str] = []
+        self.tmp, self.dest = tmp, dest
+
+    def shown(self, path: Path) -> Path:
+        """``path`` as it will be named once the export is in place (for messages)."""
+        if self.tmp is not None and self.dest is not None and Path(path).parent == self.tmp:
+            return self.dest / Path(path).name
+        return Path(path)
 
     def path(self, final: Path) -> Path:
         if final.name in self.names:
@@ -167,14 +174,14 @@ def _export_tum(res: SolveResult, out: Path, frames: list[int] | None, stage: _S
         T = np.asarray(T, np.float64)[idx]
         bad = int((~np.isfinite(T).all(axis=(1, 2))).sum())
         if bad:
-            log.warning("%s: %d frame(s) with an undefined pose are left out", out / fname, bad)
+            log.warning("%s: %d frame(s) with an undefined pose are left out", stage.shown(out / fname), bad)
         write_tum(stage.path(out / fname), t, T)
 
 
 def _export_bvh(res: SolveResult, out: Path, frames: list[int] | None, stage: _Staging,
                 **_) -> None:
     if frames is not None:
-        raise ConfigError("frames= does not apply to the bvh format (a BVH holds every body frame "
+        raise ConfigError("--frames does not apply to the bvh format (a BVH holds every body frame "
                           "at a fixed frame time)")
     write_bvh(stage.path(out / "body.bvh"), res.body, up="y", scale=1.0)
 
@@ -258,9 +265,9 @@ def _export_ireplica(res: SolveResult, out: Path, frames: list[int] | None, stag
         ok = np.isfinite(T).all(axis=(1, 2))
         file = out / f"object_{name}.json"
         if not ok.any():
-            raise CaptureError(file, "the object has no defined pose at any exported frame", key=name)
+            raise CaptureError(stage.shown(file), "the object has no defined pose at any exported frame", key=name)
         if not ok.all():
-            log.warning("%s: %d frame(s) with an undefined pose are left out", file, int((~ok).sum()))
+            log.warning("%s: %d frame(s) with an undefined pose are left out", stage.shown(file), int((~ok).sum()))
         q = _unit_quat_wxyz(T[ok, :3, :3])
         p = T[ok, :3, 3]
         t = res.t[idx][ok]
@@ -333,12 +340,12 @@ def export_result(result: str | Path, fmt: str, out: str | Path, *, frames: list
     if need is not False:
         cap = find_capture(root, res, capture, required=bool(need))
     elif capture is not None:
-        log.info("capture= is not used by the %s format", key)
+        log.info("--capture is not used by the %s format", key)
     from ..outputs import claim_output, staged_dir, write_marker
 
     dest = claim_output(out, "export", force=overwrite, inputs=[root])
-    stage = _Staging()
     with staged_dir(dest) as tmp:
+        stage = _Staging(tmp, dest)
         _EXPORTERS[key](res, tmp, picked, stage, cap=cap)
         if not stage.names:
             raise CaptureError(root, f"nothing to export as {key} (no defined pose in the chosen "
