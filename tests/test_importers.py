@@ -241,7 +241,8 @@ def test_read_hps_malformed(tmp_path):
 def test_import_hps_full_and_roundtrip(tmp_path):
     pk, js, xyz, poses, trans, pts = _hps_sources(tmp_path)
     rep = imp.import_capture("hps", [pk, js, xyz], tmp_path / "cap", name="hps-test")
-    assert rep.kind == "hps" and set(rep.streams) == {"body", "camera", "scene"}
+    assert rep.kind == "hps" and set(rep.streams) == {"body", "camera", "scene", "clocks"}
+    assert "share the HPS recording's clock" in rep.streams["clocks"] and rep.camera_clock_shift_s == 0.0
     assert not any("camera" in m for m in rep.missing)
     expected = imp.smpl_to_body(imp.read_hps_motion(pk), up="y")
     cap = _assert_body_roundtrip(rep, expected)
@@ -325,13 +326,22 @@ def test_import_tum_with_amass_body(tmp_path):
     t, T = imp.read_tum(p)
     np.testing.assert_allclose(cap.camera.T_world_camera, T, atol=1e-9)
     np.testing.assert_allclose(cap.camera.confidence, 1.0)
+    # the clocks are aligned: the camera (TUM times from 100 s) is shifted onto the body (from 0 s),
+    # and the given offset (on the raw times) is written minus the shift
+    assert rep.camera_clock_shift_s == -100.0 and cap.camera.t[0] == cap.body.t[0] == 0.0
+    assert cap.calib.camera_time_offset == 0.0
+    assert cap.meta.extra["imported_from"]["camera_clock_shift_s"] == -100.0
+    raw = imp.import_capture("tum", [p], tmp_path / "raw", body=body, camera_time_offset_s=-100.0,
+                             align_clocks=False)
+    cap = read_capture(raw.path)
+    assert raw.camera_clock_shift_s == 0.0 and cap.camera.t[0] == 100.0
     assert cap.calib.camera_time_offset == -100.0
 
 
 def test_import_tum_needs_body(tmp_path):
     p = tmp_path / "traj.txt"
     p.write_text(_tum_text())
-    with pytest.raises(CaptureError, match="no body motion: pass body=PATH"):
+    with pytest.raises(CaptureError, match="a TUM trajectory holds no body motion: give the IMU motion with --body FILE"):
         imp.import_capture("tum", [p], tmp_path / "cap")
 
 
@@ -460,7 +470,7 @@ def test_import_aria_synthetic(tmp_path):
     assert abs(len(cap.camera.t) - 30) <= 1            # 1 s at 1 kHz subsampled to 30 Hz
     assert np.allclose(np.diff(cap.camera.t), 1 / 30, atol=2e-3)  # 1 ms samples
     np.testing.assert_allclose(cap.scene_points, pts, atol=1e-9)
-    with pytest.raises(CaptureError, match="Aria MPS outputs hold no body motion: pass body="):
+    with pytest.raises(CaptureError, match="Aria MPS outputs hold no body motion: give the IMU motion with --body FILE"):
         imp.import_capture("aria", [mps], tmp_path / "cap2")
 
 
@@ -544,7 +554,7 @@ def test_import_ireplica_hinge_object(tmp_path):
 
 def test_import_ireplica_drag_and_missing_model(tmp_path):
     op, mp, model = _ireplica(tmp_path)
-    with pytest.raises(CaptureError, match="needs a model: pass model=PATH"):
+    with pytest.raises(CaptureError, match="needs a model: give --model FILE .* or --opt model.door=FILE per object"):
         imp.import_capture("ireplica", [op, mp], tmp_path / "cap")
     rep = imp.import_capture("ireplica", [op, mp], tmp_path / "cap", model=model, object_name="chair",
                              motion="free")
