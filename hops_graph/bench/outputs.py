@@ -28,7 +28,7 @@ def plot_bench(result: BenchResult, cache_dir: str | Path | None = None) -> list
         try:
             cap = read_capture(ensure_capture(spec, cache))
             results = {r.solver: read_result(r.result_dir) for r in ok}
-            files = plot_capture(results, cap, result.out_dir / "plots" / spec.name)
+            files = plot_capture(results, cap, result.out_dir / "plots" / spec.name, label=spec.name)
             written += files
             log.info("bench: plots %d/%d %s: %d files in %s", i, n, spec.name, len(files),
                      result.out_dir / "plots" / spec.name)

@@ -14,6 +14,13 @@ and writes, into ``out_dir``, files named ``<capture>_<what>.png``:
 The truth comes from ``capture.gt`` (plots that need it are left out, with a log line, when the
 capture has none); positions from forward kinematics (:mod:`hops_graph.kinematics`). The
 result must hold the capture's body frames, as :func:`hops_graph.metrics.evaluate` requires.
+
+Readability: every figure's title names the capture and the measure; each solver has its own
+colour, dash pattern and marker (:func:`solver_styles`) and the solvers are drawn widest first,
+so a path that lies exactly on another (or on the truth, drawn widest and underneath) still
+shows; a path that never moves is drawn as one marker; the error and contact-gap axes are
+logarithmic (plain tick labels), so a metre-scale error of one solver does not flatten the
+centimetre-scale errors of the others.
 """
 from __future__ import annotations
 
@@ -31,7 +38,32 @@ from ..result import SolveResult
 log = logging.getLogger(__name__)
 
 ROLES = ("head", "left_hand", "right_hand")
-_TRUTH = dict(color="black", lw=1.6, label="truth")
+_TRUTH = dict(color="0.55", lw=4.0, alpha=0.6, label="truth", zorder=1, solid_capstyle="round")
+#: Per-solver line styles, in order: dash patterns and markers that tell overlapping lines apart.
+_DASHES = ("-", (0, (6, 2)), (0, (3, 1.5, 1, 1.5)), (0, (1, 1.2)), (0, (8, 2, 1, 2, 1, 2)))
+_MARKERS = ("o", "s", "^", "D", "v", "P", "X")
+#: Floor of the logarithmic error axes (m, cm): smaller values are drawn at the floor.
+ERROR_FLOOR_M = 1e-4
+GAP_FLOOR_CM = 1e-2
+#: A path whose extent is below this (m) is drawn as a single marker.
+STILL_M = 1e-6
+
+
+def solver_styles(names, n_points: int = 100) -> dict[str, dict]:
+    """Plot keyword arguments per solver: colour, dash pattern, marker (staggered along the line)
+    and a width decreasing with the draw order, so that identical lines stay visible."""
+    import matplotlib.pyplot as plt
+
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    names = list(names)
+    k = len(names)
+    every = max(1, n_points // 10)
+    out = {}
+    for i, s in enumerate(names):
+        out[s] = dict(color=colors[i % len(colors)], ls=_DASHES[i % len(_DASHES)], marker=_MARKERS[i % len(_MARKERS)],
+                      markevery=(int(i * every / max(k, 1)), every), ms=5.5 - 0.6 * min(i, 4),
+                      lw=max(0.9, 2.6 - 0.45 * i), zorder=2 + i, label=s, mfc="none" if i % 2 else None)
+    return out
 
 
 def _pyplot():
@@ -60,9 +92,41 @@ def _role_positions(x: np.ndarray, body, capture: Capture, roles: dict[str, str]
     return {r: x[:, body.joint_index(roles[r])] for r in ROLES if r in roles}
 
 
+def _line(ax, x, y, style: dict) -> None:
+    """One solver's line; a line that never moves is one marker (else it would be invisible)."""
+    x, y = np.asarray(x), np.asarray(y)
+    if len(x) and np.ptp(x) < STILL_M and np.ptp(y) < STILL_M:
+        st = {k: v for k, v in style.items() if k not in ("ls", "lw", "markevery", "solid_capstyle")}
+        st["label"] = f"{style['label']} (still)"
+        ax.plot(x[:1], y[:1], ls="none", **{**st, "ms": st.get("ms", 5) + 3})
+    else:
+        ax.plot(x, y, **({k: v for k, v in style.items() if k != "marker"} if "markevery" not in style else style))
+
+
+def _log_axis(ax, floor: float) -> None:
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    ax.set_yscale("log")
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(max(lo, floor * 0.8), hi)
+    span = hi / max(lo, floor * 0.8)
+    if span < 8:  # less than a decade: a few plain ticks, not one per 10^k
+        from matplotlib.ticker import MaxNLocator
+
+        ax.yaxis.set_major_locator(MaxNLocator(nbins=4))
+    else:
+        ax.yaxis.set_major_locator(LogLocator(base=10, subs=(1.0,) if span > 1e4 else (1.0, 2.0, 5.0)))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_minor_formatter(NullFormatter())
+    ax.grid(True, which="major", alpha=0.3)
+
+
 def plot_capture(result: SolveResult | dict[str, SolveResult], capture: Capture,
-                 out_dir: str | Path) -> list[Path]:
-    """Write the PNG plots of one capture (see the module docstring); returns their paths."""
+                 out_dir: str | Path, label: str | None = None) -> list[Path]:
+    """Write the PNG plots of one capture (see the module docstring); returns their paths.
+
+    ``label`` names the capture in the titles (default its ``meta.name``; the bench passes its
+    capture name, e.g. ``open-door-s0-short``)."""
     plt = _pyplot()
     results = {result.solver: result} if isinstance(result, SolveResult) else dict(result)
     if not results:
@@ -70,6 +134,7 @@ def plot_capture(result: SolveResult | dict[str, SolveResult], capture: Capture,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     name = capture.meta.name
+    title = label or name
     t = capture.body.t
     n = capture.body.n_frames
     for s, r in results.items():
@@ -82,12 +147,12 @@ def plot_capture(result: SolveResult | dict[str, SolveResult], capture: Capture,
     gt_roles = _role_positions(body_fk(gt.body)[0], gt.body, capture, roles) if gt is not None else None
     gt_obj = {k: T for k, (_, T) in gt.objects.items()} if gt is not None else {}
     objects = sorted({k for r in results.values() for k in r.objects} | set(gt_obj))
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    col = {s: colors[i % len(colors)] for i, s in enumerate(results)}
+    sty = solver_styles(results, n)
     written: list[Path] = []
 
-    def save(fig, what):
+    def save(fig, what, suptitle):
         p = out / f"{name}_{what}.png"
+        fig.suptitle(f"{title}: {suptitle}", fontsize=11)
         fig.tight_layout()
         fig.savefig(p, dpi=90)
         plt.close(fig)
@@ -101,24 +166,24 @@ def plot_capture(result: SolveResult | dict[str, SolveResult], capture: Capture,
     for ax, (kind, key) in zip(axes.flat, panels):
         if kind == "role":
             if gt_roles is not None and key in gt_roles:
-                ax.plot(gt_roles[key][:, 0], gt_roles[key][:, 1], **_TRUTH)
+                _line(ax, gt_roles[key][:, 0], gt_roles[key][:, 1], dict(_TRUTH, marker="o"))
             for s, pr in est_roles.items():
                 if key in pr:
-                    ax.plot(pr[key][:, 0], pr[key][:, 1], color=col[s], lw=1.0, label=s)
+                    _line(ax, pr[key][:, 0], pr[key][:, 1], sty[s])
         else:
             if key in gt_obj:
-                ax.plot(gt_obj[key][:, 0, 3], gt_obj[key][:, 1, 3], **_TRUTH)
+                _line(ax, gt_obj[key][:, 0, 3], gt_obj[key][:, 1, 3], dict(_TRUTH, marker="o"))
             for s, r in results.items():
                 if key in r.objects:
-                    ax.plot(r.objects[key][:, 0, 3], r.objects[key][:, 1, 3], color=col[s], lw=1.0, label=s)
-        ax.set_title(f"{key} (XY)")
+                    _line(ax, r.objects[key][:, 0, 3], r.objects[key][:, 1, 3], sty[s])
+        ax.set_title(f"{key} {'origin ' if kind == 'object' else ''}path, top view", fontsize=10)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_aspect("equal", adjustable="datalim")
         ax.legend(fontsize=7)
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
-    save(fig, "paths")
+    save(fig, "paths", "top-down paths (XY, m), truth in grey")
 
     if gt is None:
         log.info("plot_capture %s: no gt/, only the paths are plotted", name)
@@ -135,11 +200,13 @@ def plot_capture(result: SolveResult | dict[str, SolveResult], capture: Capture,
                 e = np.linalg.norm(r.objects[key][:, :3, 3] - gt_obj[key][:, :3, 3], axis=1)
             else:
                 continue
-            ax.plot(t, e, color=col[s], lw=1.0, label=s)
+            ax.plot(t, np.maximum(e, ERROR_FLOOR_M), **sty[s])
         ax.set_ylabel(f"{key} error (m)")
+        ax.set_title(f"{key} {'origin ' if key != 'head' else ''}position error", fontsize=10)
+        _log_axis(ax, ERROR_FLOOR_M)
         ax.legend(fontsize=7)
     axes[-1, 0].set_xlabel("time (s)")
-    save(fig, "position_error")
+    save(fig, "position_error", "position error against the truth (m, log scale)")
 
     # --- contact gap during the contact intervals
     ivs = [iv for iv in capture.contacts if iv.object in gt_obj]
@@ -157,14 +224,16 @@ def plot_capture(result: SolveResult | dict[str, SolveResult], capture: Capture,
                     if iv.object not in r.objects:
                         continue
                     g = contact_gaps(est_roles[s][role][idx], r.objects[iv.object][idx], p_contact)
-                    ax.plot(t[idx], 100.0 * g, color=col[s], lw=1.0, ls="-" if role == "right_hand" else "--",
-                            label=None if (s, role) in labelled else f"{s} {role}")
+                    st = dict(sty[s], label=None if (s, role) in labelled else f"{s} {role}")
+                    if role != "right_hand":
+                        st["mfc"] = "white"
+                    ax.plot(t[idx], np.maximum(100.0 * g, GAP_FLOOR_CM), **st)
                     labelled.add((s, role))
         ax.set_xlabel("time (s)")
         ax.set_ylabel("contact gap (cm)")
-        ax.set_title(f"{name}: contact gap in the contact intervals")
+        _log_axis(ax, GAP_FLOOR_CM)
         ax.legend(fontsize=7)
-        save(fig, "contact_gap")
+        save(fig, "contact_gap", "hand-object contact gap in the contact intervals (cm, log scale)")
     else:
         log.info("plot_capture %s: no contact interval with a true object, no contact-gap plot", name)
 
@@ -178,9 +247,11 @@ def plot_capture(result: SolveResult | dict[str, SolveResult], capture: Capture,
             ax.plot(t, _object_angle(gt_obj[key], axis), **_TRUTH)
             for s, r in results.items():
                 if key in r.objects:
-                    ax.plot(t, _object_angle(r.objects[key], axis), color=col[s], lw=1.0, label=s)
-            ax.set_ylabel(f"{key} {'angle about hinge' if axis is not None else 'yaw'} (deg)")
+                    ax.plot(t, _object_angle(r.objects[key], axis), **sty[s])
+            what = "angle about the hinge" if axis is not None else "yaw"
+            ax.set_ylabel(f"{key} {what} (deg)")
+            ax.set_title(f"{key}: {what}", fontsize=10)
             ax.legend(fontsize=7)
         axes[-1, 0].set_xlabel("time (s)")
-        save(fig, "object_angle")
+        save(fig, "object_angle", "object angle (deg), truth in grey")
     return written

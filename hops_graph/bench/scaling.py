@@ -313,11 +313,11 @@ def _write(out: Path, rows: list[dict], seed: int = 0) -> None:
 
 def _plain_log_axis(axis, ticks=None) -> None:
     """Log axis with plain labels (``1000``, ``0.5``), not ``10^3`` or ``6x10^0``."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter, NullLocator
 
     if ticks is not None:
         axis.set_ticks(list(ticks))
-        axis.set_minor_locator(LogLocator(subs=()))  # no minor ticks between the measured lengths
+        axis.set_minor_locator(NullLocator())  # no minor ticks between the measured lengths
     else:
         axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
     axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
@@ -331,17 +331,20 @@ def plot_scaling(rows: list[dict], path: Path, seed: int = 0) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .plots import solver_styles
+
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.4))
     frames = sorted({int(r["frames"]) for r in rows})
-    styles = ("o-", "s--", "^-.", "D:", "v-", "P--", "X-.")
+    names = list(dict.fromkeys(r["solver"] for r in rows))
+    styles = solver_styles(names, 1)  # widest first, own dash and marker: equal lines stay visible
     plotted = False
-    for k, solver in enumerate(dict.fromkeys(r["solver"] for r in rows)):
+    for solver in names:
         for ax, key in zip(axes, ("runtime_s", "peak_rss_mb")):
             pts = [(r["frames"], r[key]) for r in rows if r["solver"] == solver and r[key] is not None
                    and math.isfinite(r[key]) and r[key] > 0]
             if pts:
                 x, y = zip(*pts)
-                ax.plot(x, y, styles[k % len(styles)], label=solver, ms=5)
+                ax.plot(x, y, **styles[solver])
                 plotted = True
     for ax, (what, unit) in zip(axes, (("run time of the solve", "s"), ("peak RSS of the process", "MB"))):
         ax.set_xscale("log")
