@@ -148,7 +148,11 @@ def write_result(res: SolveResult, out: str | Path, overwrite: bool = False,
         write_tum(tmp / "root.tum", b.t, res.T_world_root)
         for name, T in res.objects.items():
             write_tum(tmp / f"object_{name}.tum", b.t, T)
-        if res.config is not None:
+        if isinstance(res.config, dict):  # a result read back keeps its config as a plain dict
+            import tomli_w
+
+            (tmp / "config.toml").write_text(tomli_w.dumps(res.config), encoding="utf-8")
+        elif res.config is not None:
             from .config import dump_toml
 
             dump_toml(res.config, tmp / "config.toml")
