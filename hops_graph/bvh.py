@@ -36,8 +36,9 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from . import limits
 from .capture import ROLES, BodyStream
-from .errors import CaptureError
+from .errors import CaptureError, ConfigError
 
 log = logging.getLogger(__name__)
 
@@ -62,6 +63,11 @@ HEAD_ALLOWANCE_WITH_END_SITES = 1.06
 _CHANNELS = {"xposition": ("pos", 0), "yposition": ("pos", 1), "zposition": ("pos", 2),
              "xrotation": ("rot", 0), "yrotation": ("rot", 1), "zrotation": ("rot", 2)}
 _AXES = "XYZ"
+#: Limits of the HIERARCHY (hops_graph.limits): joints, and the deepest chain of nested joints.
+MAX_BVH_JOINTS = limits.MAX_BVH_JOINTS
+MAX_BVH_DEPTH = limits.MAX_BVH_DEPTH
+#: Largest BVH file read, bytes (an hour of a 60-joint clip at 120 Hz is about 600 MB).
+MAX_BVH_BYTES = 1024**3
 _TOKEN = re.compile(r"[{}]|[^\s{}]+")
 
 
@@ -168,7 +174,7 @@ def _parse_hierarchy(lines: list[str], path: Path, end_line: int,
     tok = toks.next("'ROOT'")
     if tok[0].upper() != "ROOT":
         toks.fail(tok[1], f"expected 'ROOT', got '{tok[0]}'")
-    _parse_joint(toks, h, -1, tok[1])
+    _parse_joints(toks, h, tok[1])
     extra = toks.peek()
     h.end_line = toks.items[toks.i - 1][1]
     if extra is not None and not trailing_ok:
@@ -178,35 +184,59 @@ def _parse_hierarchy(lines: list[str], path: Path, end_line: int,
     return h
 
 
-def _parse_joint(toks: _Tokens, h: _Hierarchy, parent: int, line: int) -> None:
-    name_tokens = toks.rest_of_line(line)
-    if not name_tokens:
-        toks.fail(line, "joint has no name")
-    name = " ".join(name_tokens)
-    if any(j.name == name for j in h.joints):
-        toks.fail(line, f"joint name '{name}' repeats (joint names must be unique)")
-    idx = len(h.joints)
-    joint = _Joint(name, parent, line)
-    h.joints.append(joint)
-    toks.expect("{")
-    seen_offset = False
-    seen_channels = False
-    while True:
-        tok, tline = toks.next(f"'}}' closing joint '{name}' (line {line})")
+@dataclass
+class _Open:
+    """A joint whose block is being parsed (the parser keeps a stack of them, not the call stack)."""
+
+    index: int
+    line: int
+    seen_offset: bool = False
+    seen_channels: bool = False
+
+
+def _parse_joints(toks: _Tokens, h: _Hierarchy, root_line: int) -> None:
+    """The ROOT block and every JOINT in it, iteratively: at most :data:`MAX_BVH_JOINTS` joints
+    nested at most :data:`MAX_BVH_DEPTH` deep (a file of 5000 nested joints is refused at the
+    line of the first joint beyond the limit)."""
+    names: set[str] = set()
+    stack: list[_Open] = []
+
+    def open_joint(parent: int, line: int) -> None:
+        if len(h.joints) >= MAX_BVH_JOINTS:
+            toks.fail(line, f"more than {MAX_BVH_JOINTS} joints (hops_graph.limits.MAX_BVH_JOINTS)")
+        if len(stack) >= MAX_BVH_DEPTH:
+            toks.fail(line, f"joints nested deeper than {MAX_BVH_DEPTH} levels (hops_graph.limits.MAX_BVH_DEPTH)")
+        name_tokens = toks.rest_of_line(line)
+        if not name_tokens:
+            toks.fail(line, "joint has no name")
+        name = " ".join(name_tokens)
+        if name in names:
+            toks.fail(line, f"joint name '{name}' repeats (joint names must be unique)")
+        names.add(name)
+        stack.append(_Open(len(h.joints), line))
+        h.joints.append(_Joint(name, parent, line))
+        toks.expect("{")
+
+    open_joint(-1, root_line)
+    while stack:
+        cur = stack[-1]
+        joint = h.joints[cur.index]
+        name = joint.name
+        tok, tline = toks.next(f"'}}' closing joint '{name}' (line {cur.line})")
         word = tok.upper()
         if word == "OFFSET":
             joint.offset = np.array([toks.number("OFFSET x"), toks.number("OFFSET y"),
                                      toks.number("OFFSET z")])
-            seen_offset = True
+            cur.seen_offset = True
         elif word == "CHANNELS":
-            if seen_channels:
+            if cur.seen_channels:
                 toks.fail(tline, f"joint '{name}' has a second CHANNELS line")
-            seen_channels = True
+            cur.seen_channels = True
             ctok, cline = toks.next("the channel count")
             try:
                 count = int(ctok)
             except ValueError:
-                toks.fail(cline, f"expected the channel count (an integer), got '{ctok}'")
+                toks.fail(cline, f"expected the channel count (an integer), got '{ctok[:40]}'")
             if count < 0:
                 toks.fail(cline, f"channel count must be >= 0, got {count}")
             listed = toks.rest_of_line(cline)
@@ -216,12 +246,12 @@ def _parse_joint(toks: _Tokens, h: _Hierarchy, parent: int, line: int) -> None:
             for ch in listed:
                 spec = _CHANNELS.get(ch.lower())
                 if spec is None:
-                    toks.fail(tline, f"unknown channel '{ch}' (expected one of Xposition, "
+                    toks.fail(tline, f"unknown channel '{ch[:40]}' (expected one of Xposition, "
                                      "Yposition, Zposition, Xrotation, Yrotation, Zrotation)")
                 joint.channels.append((spec[0], spec[1], h.n_channels))
                 h.n_channels += 1
         elif word == "JOINT":
-            _parse_joint(toks, h, idx, tline)
+            open_joint(cur.index, tline)
         elif word == "END":
             toks.rest_of_line(tline)  # "Site" (and anything else on the line)
             toks.expect("{")
@@ -229,13 +259,13 @@ def _parse_joint(toks: _Tokens, h: _Hierarchy, parent: int, line: int) -> None:
             off = np.array([toks.number("OFFSET x"), toks.number("OFFSET y"),
                             toks.number("OFFSET z")])
             toks.expect("}")
-            h.end_sites.append((idx, off))
+            h.end_sites.append((cur.index, off))
         elif tok == "}":
-            if not seen_offset:
-                toks.fail(line, f"joint '{name}' has no OFFSET")
-            return
+            if not cur.seen_offset:
+                toks.fail(cur.line, f"joint '{name}' has no OFFSET")
+            stack.pop()
         else:
-            toks.fail(tline, f"unexpected '{tok}' in joint '{name}' (expected OFFSET, "
+            toks.fail(tline, f"unexpected '{tok[:40]}' in joint '{name}' (expected OFFSET, "
                              "CHANNELS, JOINT, End Site or '}')")
 
 
@@ -260,12 +290,17 @@ def _find_motion(lines: list[str], path: Path) -> tuple[int, int, float, int, in
         raise CaptureError(path, f"line {k + 1}: expected 'Frames: <count>', got "
                                  f"'{lines[k].strip()[:60]}'")
     try:
+        if len(m.group(1)) > 30:
+            raise ValueError
         n = int(m.group(1))
     except ValueError:
         raise CaptureError(path, f"line {k + 1}: Frames must be an integer, got "
-                                 f"'{m.group(1)}'") from None
+                                 f"'{m.group(1)[:40]}'") from None
     if n <= 0:
         raise CaptureError(path, f"line {k + 1}: Frames must be at least 1, got {n}")
+    if n > limits.MAX_FRAMES:
+        raise CaptureError(path, f"line {k + 1}: Frames: {n} is more than the limit of {limits.MAX_FRAMES} "
+                                 "(hops_graph.limits.MAX_FRAMES)")
     frames_line = k + 1
     k = next_nonblank(k + 1, "'Frame Time:'")
     m = re.match(r"\s*frame\s+time\s*:\s*(\S*)\s*$", lines[k], re.IGNORECASE)
@@ -276,10 +311,16 @@ def _find_motion(lines: list[str], path: Path) -> tuple[int, int, float, int, in
         dt = float(m.group(1))
     except ValueError:
         raise CaptureError(path, f"line {k + 1}: Frame Time must be a number, got "
-                                 f"'{m.group(1)}'") from None
+                                 f"'{m.group(1)[:40]}'") from None
     if not np.isfinite(dt) or dt <= 0:
         raise CaptureError(path, f"line {k + 1}: Frame Time must be a positive number of "
-                                 f"seconds, got {m.group(1)}")
+                                 f"seconds, got {m.group(1)[:40]}")
+    if not limits.MIN_RATE_HZ <= 1.0 / dt <= limits.MAX_RATE_HZ:
+        raise CaptureError(path, f"line {k + 1}: Frame Time {dt:g} s is a rate of {1.0 / dt:g} Hz, outside "
+                                 f"{limits.MIN_RATE_HZ:g} to {limits.MAX_RATE_HZ:g} Hz")
+    if n * dt > limits.MAX_DURATION_S:
+        raise CaptureError(path, f"line {k + 1}: {n} frames of {dt:g} s last {n * dt:.6g} s, more than the "
+                                 f"limit of {limits.MAX_DURATION_S:g} s (hops_graph.limits.MAX_DURATION_S)")
     return motion, n, dt, k + 1, frames_line
 
 
@@ -294,6 +335,8 @@ def _parse_frames(lines: list[str], start: int, n: int, n_channels: int, path: P
         last = index[-1] + 1 if index else start
         raise CaptureError(path, f"line {last}: Frames: {n} (line {frames_line}) but the file "
                                  f"ends here, after {len(index)} frame lines")
+    if n * n_channels > limits.MAX_ARRAY_ELEMENTS:
+        limits.check_elements(n * n_channels, path)
     rows = [lines[k].split() for k in index]
     counts = np.fromiter((len(r) for r in rows), dtype=np.int64, count=n)
     bad = np.flatnonzero(counts != n_channels)
@@ -311,7 +354,7 @@ def _parse_frames(lines: list[str], start: int, n: int, n_channels: int, path: P
                     np.array([tok], dtype=np.float64)
                 except ValueError:
                     raise CaptureError(path, f"line {index[f] + 1}: value {c + 1} is not a "
-                                             f"number: '{tok}'", frame=f) from None
+                                             f"number: '{tok[:40]}'", frame=f) from None
         raise CaptureError(path, f"lines {index[0] + 1}-{index[-1] + 1}: frame values are not "
                                  "numbers") from None
     finite = np.isfinite(values)
@@ -319,7 +362,7 @@ def _parse_frames(lines: list[str], start: int, n: int, n_channels: int, path: P
         f = int(np.argmax(~finite.all(axis=1)))
         c = int(np.argmax(~finite[f]))
         raise CaptureError(path, f"line {index[f] + 1}: value {c + 1} is not finite: "
-                                 f"'{rows[f][c]}'", frame=f)
+                                 f"'{rows[f][c][:40]}'", frame=f)
     return values
 
 
@@ -379,7 +422,7 @@ def choose_scale(heights_units: list[float], path: Path | str = "") -> float:
     h = good[0]
     s = min(SCALE_CANDIDATES.values(), key=lambda s: abs(np.log(h * s / TYPICAL_HEIGHT)))
     log.warning("%s: no unit makes the body height plausible (%s-%s m); using %g m per unit "
-                "(height %.2f m). Pass scale= to override.", path, lo, hi, s, h * s)
+                "(height %.2f m); give the unit with --opt scale=METRES_PER_UNIT", path, lo, hi, s, h * s)
     return s
 
 
@@ -467,15 +510,15 @@ def find_roles(joint_names: tuple[str, ...] | list[str], parents: np.ndarray,
                 break
     for role, joint in (roles or {}).items():
         if role not in ROLES:
-            raise CaptureError(path, f"unknown role '{role}' in roles= (roles: {', '.join(ROLES)})")
+            raise CaptureError(path, f"--opt role.{role}: unknown role '{role}' (roles: {', '.join(ROLES)})")
         if joint not in names:
-            raise CaptureError(path, f"roles= names joint '{joint}' for role '{role}', which the "
-                                     "file does not have")
+            raise CaptureError(path, f"--opt role.{role}={joint}: the file has no joint '{joint}' (joints: "
+                                     f"{_joint_list(names)})")
         out[role] = joint
     for role in ROLES:
         if role not in out:
             raise CaptureError(path, f"cannot find a joint for role '{role}' by name (joints: "
-                                     f"{', '.join(names)}); pass roles={{'{role}': ...}}")
+                                     f"{_joint_list(names)}); name it with --opt role.{role}=JOINT")
     return {role: out[role] for role in ROLES}
 
 
@@ -492,15 +535,36 @@ def read_bvh(path: str | Path, scale: float | None = None, up: str = "y",
     path = Path(path)
     up = up.lower() if isinstance(up, str) else up
     if up not in ("y", "z"):
-        raise ValueError(f"up must be 'y' or 'z', got {up!r}")
-    if scale is not None and not (np.isfinite(scale) and scale > 0):
-        raise ValueError(f"scale must be a positive number of metres per file unit, got {scale!r}")
+        raise ConfigError(f"--up: expected y or z, got {str(up)[:40]!r}")
+    if scale is not None and (isinstance(scale, bool) or not isinstance(scale, (int, float, np.number))
+                              or not (np.isfinite(scale) and scale > 0)):
+        raise ConfigError(f"--opt scale: expected a positive number of metres per file unit, got "
+                          f"{str(scale)[:40]!r}")
     if not path.is_file():
-        raise CaptureError(path, "no such BVH file" if not path.exists() else "is not a file")
+        raise CaptureError(path, "no such BVH file" if not path.exists() else
+                           "is not a file but a folder" if path.is_dir() else "is not a regular file")
     try:
+        size = path.stat().st_size
+        if size > MAX_BVH_BYTES:
+            raise CaptureError(path, f"is {size / 1024**2:.4g} MiB, more than the limit of "
+                                     f"{MAX_BVH_BYTES / 1024**2:g} MiB for a BVH file (hops_graph.bvh.MAX_BVH_BYTES)")
         raw = path.read_bytes()
     except OSError as e:
-        raise CaptureError(path, f"cannot be read: {e}") from None
+        raise CaptureError(path, f"cannot be read: {e.strerror or e}") from None
+    try:
+        return _read_bvh_text(path, raw, scale, up, roles)
+    except (CaptureError, ConfigError):
+        raise
+    except MemoryError:
+        raise CaptureError(path, "is too large to read as a BVH file in memory") from None
+    except (ValueError, TypeError, IndexError, KeyError, OverflowError, ArithmeticError, RecursionError,
+            np.linalg.LinAlgError) as e:  # anything a malformed file could still trigger
+        msg = " ".join(str(e).split())[:160] or type(e).__name__
+        raise CaptureError(path, f"is not a readable BVH file: {msg}") from None
+
+
+def _read_bvh_text(path: Path, raw: bytes, scale: float | None, up: str,
+                   roles: dict[str, str] | None) -> BvhMotion:
     text = raw.decode("utf-8", errors="replace")
     lines = _lines(text)
 
@@ -545,6 +609,11 @@ def read_bvh(path: str | Path, scale: float | None = None, up: str = "y",
     log.debug("read %s: %d joints, %d frames at %.4g s, scale %g m/unit, roles %s",
               path, J, N, dt, scale, picked)
     return BvhMotion(body=body, roles=picked, frame_time=dt, source=path, scale=scale)
+
+
+def _joint_list(names: list[str]) -> str:
+    shown = ", ".join(n[:40] for n in names[:30])
+    return shown + (f", ... ({len(names)} joints)" if len(names) > 30 else "")
 
 
 def _find_motion_or_header_error(lines: list[str], path: Path):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hops_graph.bvh import BvhMotion, choose_scale, find_roles, read_bvh
-from hops_graph.errors import CaptureError
+from hops_graph.errors import CaptureError, ConfigError
 from hops_graph.geometry import rotvec_to_matrix
 from hops_graph.kinematics import body_fk
 
@@ -264,9 +264,9 @@ def test_y_up_converts_to_z_up(tmp_path):
 
 def test_bad_arguments(tmp_path):
     p = _write(tmp_path, CHAIN)
-    with pytest.raises(ValueError, match="up"):
+    with pytest.raises(ConfigError, match="--up: expected y or z"):
         read_bvh(p, up="x")
-    with pytest.raises(ValueError, match="scale"):
+    with pytest.raises(ConfigError, match="--opt scale: expected a positive number"):
         read_bvh(p, scale=0.0)
 
 
