@@ -165,6 +165,10 @@ def _cmd_import(args: argparse.Namespace) -> int:
         v = getattr(args, name, None)
         if v is not None:
             opts[name] = v
+    from .outputs import claim_output
+
+    inputs = [*args.sources, *(x for x in (args.body, args.model) if x)]
+    claim_output(args.out, "capture", force=args.force, inputs=inputs)
     rep = import_capture(args.kind, args.sources, args.out, overwrite=args.force, **opts)
     for stream, what in rep.streams.items():
         print(f"{stream:10s} {what}")
@@ -188,30 +192,40 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
+    """Exit 0 when every run passed, 1 when some failed (after writing the report)."""
     from pathlib import Path
 
-    solvers = tuple(x for x in args.solvers.split(",") if x)
+    solvers = tuple(x.strip() for x in args.solvers.split(",") if x.strip())
+    command = "hops-graph " + " ".join(sys.argv[1:])
     if args.what == "scaling":
-        from .bench.scaling import run_scaling
+        from .bench.scaling import check_frames, run_scaling
 
-        frames = tuple(int(x) for x in args.frames.split(","))
-        run_scaling(args.out, solvers=solvers, frames=frames, repeats=args.repeats)
-        print(f"wrote {Path(args.out) / 'scaling.md'} and scaling.png")
-        return 0
+        rows = run_scaling(args.out, solvers=solvers, frames=check_frames(args.frames.split(",")),
+                           repeats=args.repeats, force=args.force, command=command)
+        failed = rows.failures()
+        print(f"{len(rows)} points ({len(failed)} failed); wrote {Path(args.out) / 'scaling.md'} and scaling.png")
+        for r in failed:
+            print(f"FAILED {r.get('solver')} at {r.get('frames')} frames: {r.get('message')}", file=sys.stderr)
+        return 1 if failed else 0
     from .bench.outputs import plot_bench
     from .bench.runner import run_bench
 
     res = run_bench(args.suite, args.out, solvers=solvers, jobs=args.jobs, cache_dir=args.cache,
-                    sets=tuple(args.set), command="hops-graph " + " ".join(sys.argv[1:]))
+                    sets=tuple(args.set), command=command, force=args.force)
     if not args.no_plots:
         plot_bench(res, args.cache)
+    drift_failed = []
     if not args.no_drift:
         from .bench.drift import run_drift_cases
 
-        run_drift_cases(Path(args.out) / "drift")
-    failed = len(res.failures())
-    print(f"{len(res.records)} runs ({failed} failed, see the summary); wrote {res.summary_path}")
-    return 0
+        drift_failed = run_drift_cases(Path(args.out) / "drift").failures()
+    failed = res.failures()
+    print(f"{len(res.records)} runs ({len(failed)} failed); wrote {res.summary_path}")
+    for rec in failed[:20]:
+        print(f"FAILED {rec.solver} on {rec.capture}: {rec.message}", file=sys.stderr)
+    for row in drift_failed:
+        print(f"FAILED drift case {row.get('dataset')} / {row.get('method')}: {row.get('message')}", file=sys.stderr)
+    return 1 if failed or drift_failed else 0
 
 
 def build_parser() -> argparse.ArgumentParser:
