@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
+import re
 import tomllib
 import types
 import typing
@@ -17,6 +19,9 @@ from pathlib import Path
 from typing import Any, Literal, get_args, get_origin
 
 from .errors import ConfigError
+
+#: Largest config file read, bytes (real ones are a few KB).
+MAX_CONFIG_BYTES = 16 * 1024**2
 
 
 def to_dict(cfg: Any) -> dict:
@@ -105,15 +110,18 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
             if isinstance(value, float) and not value.is_integer():
                 raise ValueError
             return int(value)
-        except (TypeError, ValueError):
-            raise ConfigError(f"config key '{key}': expected an integer, got {value!r}") from None
+        except (TypeError, ValueError, OverflowError):
+            raise ConfigError(f"config key '{key}': expected an integer, got {_short(value)}") from None
     if tp is float:
         if isinstance(value, bool):
             raise ConfigError(f"config key '{key}': expected a number, got {value!r}")
         try:
-            return float(value)
-        except (TypeError, ValueError):
-            raise ConfigError(f"config key '{key}': expected a number, got {value!r}") from None
+            x = float(value)
+        except (TypeError, ValueError, OverflowError):
+            raise ConfigError(f"config key '{key}': expected a number, got {_short(value)}") from None
+        if not math.isfinite(x):
+            raise ConfigError(f"config key '{key}': expected a finite number, got {_short(value)}")
+        return x
     if tp is str:
         return str(value)
     if tp is Path:
@@ -124,7 +132,7 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
 def merge(cfg: Any, updates: dict, prefix: str = "") -> Any:
     """A copy of dataclass ``cfg`` with the nested ``updates`` applied and type-checked."""
     if not isinstance(updates, dict):
-        raise ConfigError(f"config section '{prefix.rstrip('.')}' must be a table, got {updates!r}")
+        raise ConfigError(f"config section '{prefix.rstrip('.')}' must be a table, got {_short(updates)}")
     hints = _hints(type(cfg))
     names = {f.name for f in dataclasses.fields(cfg)}
     changes = {}
@@ -140,7 +148,12 @@ def merge(cfg: Any, updates: dict, prefix: str = "") -> Any:
     try:
         return dataclasses.replace(cfg, **changes)
     except (ValueError, TypeError) as e:  # __post_init__ range checks
-        raise ConfigError(f"config section '{prefix.rstrip('.') or 'top level'}': {e}") from None
+        msg = " ".join(str(e).split())
+        # "ScenarioConfig.rate_hz must ..." names the field by its class: name it by its key
+        named = re.sub(rf"\b{re.escape(type(cfg).__name__)}\.(\w+)", lambda m: f"'{prefix}{m.group(1)}'", msg)
+        if named != msg and named.startswith("'"):
+            raise ConfigError(f"config key {named}") from None
+        raise ConfigError(f"config section '{prefix.rstrip('.') or 'top level'}': {named}") from None
 
 
 def parse_set_options(pairs: list[str]) -> dict:
@@ -163,17 +176,57 @@ def parse_set_options(pairs: list[str]) -> dict:
     return out
 
 
+def _short(value: Any, width: int = 60) -> str:
+    text = " ".join(repr(value).split())
+    return text if len(text) <= width else text[:width - 3] + "..."
+
+
 def load_file(path: str | Path) -> dict:
-    """Read a TOML (or JSON) config file into a nested dict, with a clear error on failure."""
+    """Read a TOML (or ``.json``) config file into a nested dict. Every fault is one
+    :class:`ConfigError` line naming the file (and the line of a syntax error): a missing file,
+    a folder, a file larger than :data:`MAX_CONFIG_BYTES`, bytes that are not UTF-8, invalid
+    TOML/JSON, nesting too deep to parse, or a document that is not a table."""
     p = Path(path)
+    kind = "JSON" if p.suffix.lower() == ".json" else "TOML"
     if not p.exists():
         raise ConfigError(f"{p}: config file is missing")
+    if p.is_dir():
+        raise ConfigError(f"{p}: is a folder, not a {kind} config file")
+    if not p.is_file():
+        raise ConfigError(f"{p}: is not a regular file (a {kind} config file is expected)")
     try:
-        if p.suffix == ".json":
-            return json.loads(p.read_text())
-        return tomllib.loads(p.read_text())
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
-        raise ConfigError(f"{p}: cannot parse config: {e}") from None
+        size = p.stat().st_size
+        if size > MAX_CONFIG_BYTES:
+            raise ConfigError(f"{p}: is {size / 1024**2:.3g} MiB, more than the limit of "
+                              f"{MAX_CONFIG_BYTES / 1024**2:g} MiB for a config file")
+        raw = p.read_bytes()
+    except OSError as e:
+        raise ConfigError(f"{p}: cannot be read: {e.strerror or e}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{p}: is not a UTF-8 {kind} file (byte {e.start} is not UTF-8 text)") from None
+    try:
+        data = json.loads(text) if kind == "JSON" else tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        msg = " ".join(str(e).split())
+        m = re.search(r"\s*\(at line (\d+), column (\d+)\)", msg)
+        if m:
+            msg = f"line {m.group(1)}: cannot parse config (not valid TOML, column {m.group(2)}): " + \
+                  msg[:m.start()] + msg[m.end():]
+        else:
+            msg = "cannot parse config (not valid TOML): " + msg
+        raise ConfigError(f"{p}: {msg}") from None
+    except json.JSONDecodeError as e:
+        raise ConfigError(f"{p}: line {e.lineno}: cannot parse config (not valid JSON, column {e.colno}): "
+                          f"{e.msg}") from None
+    except RecursionError:
+        raise ConfigError(f"{p}: cannot parse config: nested too deeply") from None
+    except (ValueError, MemoryError) as e:
+        raise ConfigError(f"{p}: cannot parse config: {' '.join(str(e).split())[:160]}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{p}: must hold a table of settings, got {type(data).__name__}")
+    return data
 
 
 def resolve(default: Any, file: str | Path | None = None, sets: list[str] | None = None) -> Any:
