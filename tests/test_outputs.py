@@ -281,3 +281,33 @@ def test_outputs_get_the_umasks_permissions(solved, tmp_path):
         assert folder.stat().st_mode & 0o777 == 0o755
         for f in folder.iterdir():
             assert f.stat().st_mode & 0o777 == 0o644, f
+
+
+def test_export_finds_the_capture_of_a_bench_result(solved, tmp_path, capsys):
+    """A bench folder holds its captures: export of a bench result needs no --capture."""
+    cap, res = solved
+    bench = tmp_path / "bench"
+    shutil.copytree(cap, bench / "captures" / "tiny-s0")
+    shutil.copytree(res, bench / "results" / "tiny-s0" / "hps")
+    stats = json.loads((bench / "results" / "tiny-s0" / "hps" / "stats.json").read_text())
+    stats["stats"].pop("capture_path", None)
+    (bench / "results" / "tiny-s0" / "hps" / "stats.json").write_text(json.dumps(stats))
+    assert main(["export", str(bench / "results" / "tiny-s0" / "hps"), "--to", "ply",
+                 "--out", str(tmp_path / "ply")]) == 0
+    assert any(p.name.startswith("object_") for p in (tmp_path / "ply").iterdir())
+
+
+def test_export_that_writes_nothing_fails_with_the_reason(solved, tmp_path, capsys):
+    _, res = solved
+    out = tmp_path / "r"
+    shutil.copytree(res, out)
+    import numpy as np
+
+    z = dict(np.load(out / "trajectory.npz"))
+    for k in [k for k in z if k.startswith("object.")]:
+        z[k] = np.full_like(z[k], np.nan)
+    np.savez(out / "trajectory.npz", **z)
+    assert main(["export", str(out), "--to", "ireplica", "--out", str(tmp_path / "e")]) == 2
+    err = capsys.readouterr().err
+    assert "error:" in err and "Traceback" not in err
+    assert not (tmp_path / "e").exists()

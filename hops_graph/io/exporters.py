@@ -141,9 +141,13 @@ def find_capture(result_dir: str | Path, res: SolveResult | None = None,
         return cap
     recorded = (res.stats or {}).get("capture_path")
     candidates = [(Path(recorded), "recorded in the result's stats.json")] if recorded else []
-    for anc in list(root.resolve().parents)[:3]:  # the demo layout, then a bench folder's cache
+    # the demo layout (<demo>/capture next to <demo>/<solver>), then a bench folder's cache
+    # (<bench>/captures/<capture folder> for <bench>/results/<capture folder>/<solver>)
+    names = dict.fromkeys([root.resolve().parent.name, str(res.capture_name)])
+    for anc in list(root.resolve().parents)[:3]:
         candidates.append((anc / SIBLING_CAPTURE, f"found in {anc}"))
-        candidates.append((anc / BENCH_CAPTURES / str(res.capture_name), f"found in {anc / BENCH_CAPTURES}"))
+        for name in names:
+            candidates.append((anc / BENCH_CAPTURES / name, f"found in {anc / BENCH_CAPTURES}"))
     for folder, how in candidates:
         if not (folder / "meta.json").is_file():
             continue
