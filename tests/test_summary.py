@@ -115,3 +115,40 @@ def test_single_frame_rate_is_none():
     s = summarize_capture(cap)
     assert s.camera_rate_hz is None and s.camera_duration_s == 0.0
     assert "at - " in format_summary(s)
+
+
+def test_clock_overlap_with_the_calibrated_offset(summary):
+    # camera 10.0 .. 11.967 s, offset -10 s: 0 .. 1.967 s on the body clock, body 0 .. 2 s
+    assert summary.offset_known and summary.clock_offset_s == -10.0
+    assert summary.overlap_s == pytest.approx((CAMERA_FRAMES - 1) / 30.0)
+    assert summary.overlap_share == pytest.approx((CAMERA_FRAMES - 1) / 30.0 / 2.0)
+    assert not summary.clocks_disjoint
+    text = format_summary(summary)
+    assert "clocks   camera and body overlap 1.97 s (98% of the body's 2.00 s; offset -10 s)" in text
+    assert "WARNING" not in text
+    box = summary.objects[0]
+    assert box.first_s == pytest.approx(CAMERA_T0) and box.inside_body_share == 1.0
+    assert "seen 10.00..11.83 s, 100% within the body span" in text
+
+
+def test_disjoint_clocks_warn_in_the_summary_and_the_log(caplog):
+    """An imported Aria capture: the camera clock starts at 149.2 s, the body covers 0 to 2 s."""
+    cap = make_tiny_capture(gt=False, calib=False)
+    cap.camera.t = cap.camera.t - CAMERA_T0 + 149.2
+    with caplog.at_level("WARNING", logger="hops_graph.summary"):
+        s = summarize_capture(cap)
+    assert s.clocks_disjoint and s.overlap_s == 0.0 and not s.offset_known
+    text = format_summary(s)
+    assert "clocks   camera and body overlap 0.00 s (0% of the body's 2.00 s; offset unknown, taken as 0)" in text
+    warn = [ln for ln in text.splitlines() if ln.startswith("WARNING")]
+    assert len(warn) == 1 and "149.2 to 151.167 s" in warn[0] and "do not overlap" in warn[0]
+    assert "camera_time_offset in calib.json" in warn[0]
+    assert any(r.levelname == "WARNING" and "do not overlap" in r.getMessage() for r in caplog.records)
+    assert "0% within the body span" in text
+
+
+def test_no_clock_line_without_a_camera():
+    cap = make_tiny_capture(gt=False)
+    cap.camera.t, cap.camera.T_world_camera, cap.camera.confidence = np.zeros(0), np.zeros((0, 4, 4)), np.zeros(0)
+    text = format_summary(summarize_capture(cap))
+    assert "clocks" not in text and "WARNING" not in text
