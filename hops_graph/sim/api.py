@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..capture import Capture, write_capture
+from ..errors import ConfigError
 from .config import SensorConfig
 from .scenarios import DEFAULT_SCENARIO, SCENARIOS, ScenarioConfig, build_truth
 from .sensors import simulate_sensors
@@ -42,12 +43,42 @@ class SimResult:
     sensors_s: float
 
 
-def simulate(scenario: str = DEFAULT_SCENARIO, seed: int = 0, config: SimConfig | None = None,
+#: Seeds accepted by :func:`simulate` (numpy's generators take any integer >= 0; the CLI's are 32-bit).
+MAX_SEED = 2**32 - 1
+
+
+def check_seed(seed) -> int:
+    """``seed`` as an int in 0..2**32-1, else :class:`ConfigError` (CLI ``--seed``)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ConfigError(f"--seed: expected an integer from 0 to {MAX_SEED}, got {str(seed)[:40]!r}")
+    if not 0 <= int(seed) <= MAX_SEED:
+        raise ConfigError(f"--seed: expected an integer from 0 to {MAX_SEED}, got {int(seed)}")
+    return int(seed)
+
+
+def _check_scenario(scenario: str | None, head_truth: str | None) -> str:
+    """The scenario to build: None means :data:`DEFAULT_SCENARIO`; with a ``head_truth`` no
+    scenario may be given (the recorded head drives its own cart-pushing interaction)."""
+    if head_truth is not None:
+        if scenario is not None:
+            raise ConfigError(f"--truth drives its own cart-pushing scenario; --scenario {scenario} cannot be "
+                              "combined with it (leave --scenario out)")
+        return DEFAULT_SCENARIO
+    if scenario is None:
+        return DEFAULT_SCENARIO
+    if not isinstance(scenario, str) or scenario not in SCENARIOS:
+        raise ConfigError(f"unknown scenario {str(scenario)[:40]!r} (known: {', '.join(SCENARIOS)})")
+    return scenario
+
+
+def simulate(scenario: str | None = None, seed: int = 0, config: SimConfig | None = None,
              motion_bvh: str | Path | None = None, head_truth: str | None = None) -> SimResult:
-    """Simulate ``scenario`` with ``seed``; ``motion_bvh`` drives the body with a real BVH clip;
-    ``head_truth`` (``"aria:PATH"`` or ``"tum:PATH"``) makes the head follow a real recorded
-    trajectory (:mod:`.head_truth`; the scenario then only names nothing: the interaction is a
-    pushed cart)."""
+    """Simulate ``scenario`` (None: :data:`DEFAULT_SCENARIO`) with ``seed`` (0..2**32-1);
+    ``motion_bvh`` drives the body with a real BVH clip; ``head_truth`` (``"aria:PATH"`` or
+    ``"tum:PATH"``) makes the head follow a real recorded trajectory (:mod:`.head_truth`): the
+    interaction is then a pushed cart, and giving a ``scenario`` with it is a ConfigError."""
+    seed = check_seed(seed)
+    scenario = _check_scenario(scenario, head_truth)
     config = config or SimConfig()
     t0 = time.perf_counter()
     if head_truth is not None:
@@ -65,10 +96,13 @@ def simulate(scenario: str = DEFAULT_SCENARIO, seed: int = 0, config: SimConfig 
     return SimResult(capture, points, t1 - t0, t2 - t1)
 
 
-def simulate_to_folder(out: str | Path, scenario: str = DEFAULT_SCENARIO, seed: int = 0,
+def simulate_to_folder(out: str | Path, scenario: str | None = None, seed: int = 0,
                        config: SimConfig | None = None, motion_bvh: str | Path | None = None,
                        overwrite: bool = False, head_truth: str | None = None) -> SimResult:
-    """:func:`simulate`, then write the capture folder ``out`` (atomically)."""
+    """:func:`simulate` (``scenario`` None: the default, or the ``head_truth``'s own), then write
+    the capture folder ``out`` (atomically). Arguments are checked before anything is simulated."""
+    check_seed(seed)
+    _check_scenario(scenario, head_truth)
     res = simulate(scenario, seed, config, motion_bvh, head_truth)
     write_capture(res.capture, out, overwrite=overwrite, gt_points=res.gt_points)
     return res

@@ -14,14 +14,37 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ..limits import MAX_SIM_DURATION_S, MIN_RATE_HZ
+
+#: Largest simulated camera rate, Hz (the body's rate is at most 1000 Hz too).
+MAX_SIM_CAMERA_RATE_HZ = 1000.0
+#: Largest number of surface samples per object for the visibility tests (memory grows as
+#: camera frames x samples).
+MAX_VISIBILITY_POINTS = 4096
+#: Largest number of points on the body or on one object per ground-truth cloud.
+MAX_CLOUD_POINTS = 1_000_000
+#: Largest blank-episode rate, per minute.
+MAX_BLANK_RATE_PER_MIN = 600.0
+#: Largest shift of a contact interval's ends, body frames.
+MAX_SHIFT_FRAMES = 10_000
+#: Largest object-localization stride, camera frames.
+MAX_STRIDE = 1_000_000
+
 #: Calibration keys that :attr:`SensorConfig.calib_keys` may name (those of ``calib.json``).
 CALIB_KEYS: tuple[str, ...] = ("T_head_camera", "T_world_imu", "camera_time_offset")
 
 
 def _check(cfg, nonneg: tuple[str, ...] = (), positive: tuple[str, ...] = (),
-           unit: tuple[str, ...] = ()) -> None:
-    """Raise ValueError for the first field outside its range (>= 0, > 0, or within [0, 1])."""
+           unit: tuple[str, ...] = (), at_most: dict[str, float] | None = None) -> None:
+    """Raise ValueError for the first field outside its range (>= 0, > 0, or within [0, 1]; and
+    ``abs(value) <= at_most[field]``). Messages name the field as ``Class.field``
+    (:func:`hops_graph.config.merge` turns that into the dotted config key)."""
     name = type(cfg).__name__
+    for k, hi in (at_most or {}).items():
+        v = getattr(cfg, k)
+        if not abs(v) <= hi:
+            bound = f"at least {-hi:g}" if v < 0 else f"at most {hi:g}"
+            raise ValueError(f"{name}.{k} must be {bound}, got {v:g}")
     for k in nonneg:
         v = getattr(cfg, k)
         if not v >= 0:
@@ -78,7 +101,8 @@ class ImuConfig:
     def __post_init__(self):
         _check(self, nonneg=("heading_rw_deg_per_sqrt_s", "position_rw_m_per_sqrt_s", "joint_noise_deg",
                              "world_yaw_max_deg", "world_offset_max_m"),
-               positive=("heading_corr_s", "position_corr_s", "joint_noise_corr_s"))
+               positive=("heading_corr_s", "position_corr_s", "joint_noise_corr_s"),
+               at_most={k: MAX_SIM_DURATION_S for k in ("heading_corr_s", "position_corr_s", "joint_noise_corr_s")})
 
 
 @dataclass(frozen=True)
@@ -158,7 +182,13 @@ class CameraConfig:
                              "close_m", "blank_rate_per_min", "blank_min_s"),
                positive=("rate_hz", "hfov_deg", "vfov_deg", "conf_beta_a", "conf_beta_b",
                          "outlier_conf_beta_a", "outlier_conf_beta_b"),
-               unit=("outlier_rate", "occluded_fail_prob", "occluded_max_conf", "occluded_outlier_rate"))
+               unit=("outlier_rate", "occluded_fail_prob", "occluded_max_conf", "occluded_outlier_rate"),
+               at_most={**{k: MAX_SIM_DURATION_S for k in ("time_offset_s", "time_offset_jitter_s", "blank_min_s",
+                                                           "blank_max_s")},
+                        "blank_rate_per_min": MAX_BLANK_RATE_PER_MIN})
+        if not MIN_RATE_HZ <= self.rate_hz <= MAX_SIM_CAMERA_RATE_HZ:
+            raise ValueError(f"CameraConfig.rate_hz must lie in [{MIN_RATE_HZ:g}, {MAX_SIM_CAMERA_RATE_HZ:g}] Hz, "
+                             f"got {self.rate_hz!r}")
         if self.outlier_max_m < self.outlier_min_m:
             raise ValueError(f"CameraConfig.outlier_max_m ({self.outlier_max_m}) must be >= outlier_min_m "
                              f"({self.outlier_min_m})")
@@ -224,7 +254,8 @@ class ObjectLocConfig:
                              "outlier_min_m", "outlier_rot_max_deg"),
                positive=("stride", "max_distance_m", "conf_beta_a", "conf_beta_b", "outlier_conf_beta_a",
                          "outlier_conf_beta_b", "n_visibility_points"),
-               unit=("min_visible_fraction", "detect_prob", "outlier_rate"))
+               unit=("min_visible_fraction", "detect_prob", "outlier_rate"),
+               at_most={"stride": MAX_STRIDE, "n_visibility_points": MAX_VISIBILITY_POINTS})
         if self.outlier_max_m < self.outlier_min_m:
             raise ValueError(f"ObjectLocConfig.outlier_max_m ({self.outlier_max_m}) must be >= "
                              f"outlier_min_m ({self.outlier_min_m})")
@@ -239,7 +270,7 @@ class ContactConfig:
     [-this, this]; the result is clipped to the recording and to its neighbours (no overlap)."""
 
     def __post_init__(self):
-        _check(self, nonneg=("max_shift_frames",))
+        _check(self, nonneg=("max_shift_frames",), at_most={"max_shift_frames": MAX_SHIFT_FRAMES})
 
 
 @dataclass(frozen=True)
@@ -267,7 +298,8 @@ class PointsConfig:
 
     def __post_init__(self):
         _check(self, nonneg=("stride_frames", "body_points", "object_points", "bone_radius_m", "head_radius_m",
-                             "noise_sigma_m"))
+                             "noise_sigma_m"),
+               at_most={"body_points": MAX_CLOUD_POINTS, "object_points": MAX_CLOUD_POINTS})
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,8 @@ import numpy as np
 from scipy import ndimage
 
 from ..capture import ContactInterval
-from ..errors import ConfigError
+from ..errors import CaptureError, ConfigError
+from ..limits import MAX_SIM_DURATION_S
 from ..geometry import interpolate_poses, make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix
 from ..arm_ik import arms_onto_object
 from ..kinematics import forward_kinematics_matrices
@@ -56,6 +57,10 @@ CART_AHEAD_M = 0.35 + CART_DEPTH / 2
 #: head axes in the optical camera frame (x right, y down, z forward): forward z, left -x, up -y
 OPTICAL_TO_HEAD = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
 KINDS = ("aria", "tum")
+#: Most points of the plain room put around a TUM path (floor and walls at the scene spacing).
+MAX_ROOM_POINTS = 5_000_000
+#: Shortest usable recording, s: the push (PUSH_S) 2 s away from both ends.
+MIN_TRUTH_S = PUSH_S + 4.0
 
 
 def cart_spec() -> ObjectSpec:
@@ -127,13 +132,31 @@ def _push_window(xy: np.ndarray, rate: float, push_s: float) -> tuple[int, int]:
 
 def build_head_truth(spec: str, seed: int, cfg) -> Truth:
     """The truth of a real head trajectory (``aria:PATH`` or ``tum:PATH``; see the module docstring)."""
+    from .scenarios import MAX_SIM_FRAMES
+
     kind, path = parse_truth_spec(spec)
+    if not path.exists():
+        raise CaptureError(path, f"no such {'Aria MPS folder or trajectory' if kind == 'aria' else 'TUM trajectory'} "
+                                 f"file (--truth {kind}:PATH)")
     pts = None
     if kind == "aria":
         t_src, T_src, pts = read_aria_trajectory(path)
+        src = path / "closed_loop_trajectory.csv" if path.is_dir() else path
     else:
         t_src, T_src = read_tum_trajectory(path)
+        src = path
     rate = float(cfg.rate_hz)
+    span = float(t_src[-1] - t_src[0])
+    if len(t_src) < 2 or span < MIN_TRUTH_S + 2.0 / rate:
+        raise CaptureError(src, f"holds {len(t_src)} pose{'s' if len(t_src) != 1 else ''} over {span:.3g} s; "
+                                f"--truth needs a trajectory of at least {MIN_TRUTH_S:g} s (the cart is pushed "
+                                f"for {PUSH_S:g} s, 2 s away from both ends)")
+    if span > MAX_SIM_DURATION_S:
+        raise CaptureError(src, f"spans {span:.6g} s, more than the simulator's limit of {MAX_SIM_DURATION_S:g} s "
+                                "(hops_graph.limits.MAX_SIM_DURATION_S)")
+    if span * rate > MAX_SIM_FRAMES:
+        raise CaptureError(src, f"spans {span:.6g} s, {span * rate:.6g} body frames at scenario.rate_hz "
+                                f"{rate:g} Hz, more than the limit of {MAX_SIM_FRAMES} (hops_graph.sim.scenarios.MAX_SIM_FRAMES)")
     t = np.arange(0.0, t_src[-1] - t_src[0], 1.0 / rate)
     T_head = interpolate_poses(t_src - t_src[0], T_src, t, outside="clip")
     n = len(t)
@@ -193,7 +216,7 @@ def build_head_truth(spec: str, seed: int, cfg) -> Truth:
     if pts is not None and len(pts):
         scene = pts + shift
     else:
-        scene = _plain_room(head_p[:, :2], np.random.default_rng(seed), cfg.scene_point_spacing_m)
+        scene = _plain_room(head_p[:, :2], np.random.default_rng(seed), cfg.scene_point_spacing_m, src)
     interval = ContactInterval("cart", float(t[k0]), float(t[k1]), "both")
     obj = ObjectTruth("cart", "drag", spec_obj.model(), T_obj)
     truth = Truth(name=f"{kind}-{Path(path).stem if Path(path).is_file() else Path(path).name}", t=t,
@@ -210,10 +233,17 @@ def build_head_truth(spec: str, seed: int, cfg) -> Truth:
     return truth
 
 
-def _plain_room(xy: np.ndarray, rng: np.random.Generator, spacing: float) -> np.ndarray:
-    """A floor and four 2.5 m walls 1.5 m outside the path's bounding box, as points."""
+def _plain_room(xy: np.ndarray, rng: np.random.Generator, spacing: float, file: Path | str = "") -> np.ndarray:
+    """A floor and four 2.5 m walls 1.5 m outside the path's bounding box, as points (at most
+    :data:`MAX_ROOM_POINTS`, checked before they are made)."""
     lo, hi = xy.min(axis=0) - 1.5, xy.max(axis=0) + 1.5
     s = max(spacing, 0.05)
+    size = hi - lo
+    n = (size[0] / s + 1) * (size[1] / s + 1) + 2 * (size[0] + size[1]) / s * (2.5 / s + 1)
+    if not n <= MAX_ROOM_POINTS:
+        raise CaptureError(file, f"the path spans {size[0]:.4g} x {size[1]:.4g} m: a room around it would need "
+                                 f"{n:.3g} scene points, more than the limit of {MAX_ROOM_POINTS:.3g} "
+                                 "(hops_graph.sim.head_truth.MAX_ROOM_POINTS; raise scenario.scene_point_spacing_m)")
     gx, gy = np.meshgrid(np.arange(lo[0], hi[0], s), np.arange(lo[1], hi[1], s))
     floor = np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])
     walls = []

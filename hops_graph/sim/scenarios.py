@@ -31,6 +31,7 @@ import numpy as np
 
 from ..capture import ContactInterval, Hinge
 from ..errors import ConfigError
+from ..limits import MAX_SIM_DURATION_S
 from ..geometry import make_pose, rot_z, transform_points, yaw_of
 from ..kinematics import forward_kinematics
 from ..skeleton import default_skeleton, Skeleton
@@ -44,6 +45,10 @@ log = logging.getLogger(__name__)
 
 SCENARIOS: tuple[str, ...] = ("drag-chair", "push-table", "open-door", "two-objects", "long-walk")
 DEFAULT_SCENARIO = "drag-chair"
+
+#: Most body frames of one simulated truth (long_walk_duration_s x rate_hz, or a --truth
+#: trajectory's duration x rate_hz): 3600 s at 138 Hz; the truth and sensors hold a few kB a frame.
+MAX_SIM_FRAMES = 500_000
 
 #: Hard clearance (m) that every walked path keeps from walls, furniture and resting objects.
 PATH_CLEARANCE_M = 0.25
@@ -92,9 +97,12 @@ class ScenarioConfig:
         need(1.5 <= self.body_height_m <= 2.0, f"body_height_m must lie in [1.5, 2.0] m, got {self.body_height_m!r}")
         need(0.8 <= self.walk_speed_mps <= 1.5, f"walk_speed_mps must lie in [0.8, 1.5] m/s, got {self.walk_speed_mps!r}")
         need(10.0 <= self.rate_hz <= 1000.0, f"rate_hz must lie in [10, 1000] Hz, got {self.rate_hz!r}")
-        need(self.long_walk_duration_s >= 30.0, f"long_walk_duration_s must be >= 30 s, got {self.long_walk_duration_s!r}")
+        need(30.0 <= self.long_walk_duration_s <= MAX_SIM_DURATION_S,
+             f"long_walk_duration_s must lie in [30, {MAX_SIM_DURATION_S:g}] s (hops_graph.limits.MAX_SIM_DURATION_S), "
+             f"got {self.long_walk_duration_s!r}")
         for k in ("stand_start_s", "stand_end_s", "look_back_s"):
-            need(getattr(self, k) >= 0.0, f"{k} must be >= 0 s, got {getattr(self, k)!r}")
+            need(0.0 <= getattr(self, k) <= MAX_SIM_DURATION_S,
+                 f"{k} must lie in [0, {MAX_SIM_DURATION_S:g}] s, got {getattr(self, k)!r}")
         need(0.1 <= self.drag_speed_mps <= 1.0, f"drag_speed_mps must lie in [0.1, 1.0] m/s, got {self.drag_speed_mps!r}")
         need(5.0 <= self.door_speed_dps <= 120.0, f"door_speed_dps must lie in [5, 120] deg/s, got {self.door_speed_dps!r}")
         a, b = self.chair_turn_deg
@@ -107,7 +115,9 @@ class ScenarioConfig:
              f"scene_point_spacing_m must lie in [0.02, 0.5] m, got {self.scene_point_spacing_m!r}")
         if self.bvh_contact_s is not None:
             a, b = self.bvh_contact_s
-            need(0.0 <= a < b, f"bvh_contact_s must be (start, end) with 0 <= start < end s, got {self.bvh_contact_s!r}")
+            need(0.0 <= a < b <= MAX_SIM_DURATION_S,
+                 f"bvh_contact_s must be (start, end) with 0 <= start < end <= {MAX_SIM_DURATION_S:g} s, "
+                 f"got {self.bvh_contact_s!r}")
 
 
 # ----------------------------------------------------------------------------- objects and interactions
@@ -726,6 +736,10 @@ def build_truth(scenario: str, seed: int, config: ScenarioConfig | None = None,
     if scenario not in SCENARIOS:
         raise ConfigError(f"unknown scenario '{scenario}' (known: {', '.join(SCENARIOS)})")
     cfg = config or ScenarioConfig()
+    if scenario == "long-walk" and cfg.long_walk_duration_s * cfg.rate_hz > MAX_SIM_FRAMES:
+        raise ConfigError(f"config keys 'scenario.long_walk_duration_s' ({cfg.long_walk_duration_s:g} s) and "
+                          f"'scenario.rate_hz' ({cfg.rate_hz:g} Hz) make {cfg.long_walk_duration_s * cfg.rate_hz:.6g} "
+                          f"body frames, more than the limit of {MAX_SIM_FRAMES} (hops_graph.sim.scenarios.MAX_SIM_FRAMES)")
     if motion_bvh is not None:
         from .bvh_motion import build_bvh_truth
 
