@@ -34,9 +34,25 @@ def test_plot_capture_writes_nonempty_pngs(door_solved, tmp_path):
     for p in paths:
         assert p.exists() and p.stat().st_size > 5000
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    # several solvers overlaid
-    two = plot_capture({"a": res, "b": res}, cap, tmp_path / "two")
+    # several solvers overlaid; every figure names the capture and its measure
+    import matplotlib.figure
+
+    titles = []
+    orig = matplotlib.figure.Figure.savefig
+
+    def spy(fig, *a, **k):
+        titles.append(fig._suptitle.get_text() if fig._suptitle else "")
+        return orig(fig, *a, **k)
+
+    matplotlib.figure.Figure.savefig = spy
+    try:
+        two = plot_capture({"a": res, "b": res}, cap, tmp_path / "two", label="door-capture-s0")
+    finally:
+        matplotlib.figure.Figure.savefig = orig
     assert len(two) == 4
+    assert len(titles) == 4 and all(t.startswith("door-capture-s0: ") for t in titles), titles
+    for word in ("paths", "position error", "contact gap", "angle"):
+        assert any(word in t for t in titles), (word, titles)
 
 
 def test_object_angle_is_hinge_rotation():
@@ -140,8 +156,17 @@ def test_notebook_executes_on_fake_bench(tmp_path, monkeypatch):
     assert "<td>hops</td><td>3</td><td>1</td>" in html       # captures, failed
     assert "objects.door" not in html
     assert sum("image/png" in o.get("data", {}) for o in outputs) >= 2     # the bar chart and the plot
+    import base64
+    import io
+
+    from PIL import Image
+
+    bar = next(o for o in nb.cells[3].outputs if "image/png" in o.get("data", {}))
+    w, h = Image.open(io.BytesIO(base64.b64decode(bar["data"]["image/png"]))).size
+    assert w / h < 3, (w, h)                                           # a grid, not a 2304x306 strip
 
 
+@pytest.mark.slow
 def test_notebook_executes_on_the_quick_suite(tmp_path, monkeypatch):
     """The issue's check: the notebook runs on a real `hops-graph bench --suite quick` output."""
     import nbformat

@@ -362,16 +362,9 @@ def check_solvers(solvers: Iterable[str], what: str = "--solvers") -> tuple[str,
 
 
 def _inputs(out: Path, *folders) -> list[Path]:
-    """The input folders that ``out`` must not be nor contain (ours inside ``out`` excluded)."""
-    ro = out.resolve()
-    keep = []
-    for f in folders:
-        if f is None:
-            continue
-        rf = Path(f).resolve()
-        if rf != ro and ro not in rf.parents:
-            keep.append(Path(f))
-    return keep
+    """The input folders that ``out`` must not be nor contain (its own ``captures/`` cache excluded)."""
+    own = (out / "captures").resolve()
+    return [Path(f) for f in folders if f is not None and Path(f).resolve() != own]
 
 
 def _bvh_input(suite_name: str, bvh_dir) -> Path | None:
