@@ -284,6 +284,9 @@ class BendResult(_LossHistory):
     config: TapeConfig
     control_distance: np.ndarray
     message: str = ""
+    #: Converged mode: the largest move of a path point in the last accepted step, m (how far from
+    #: done a run that stopped at the iteration cap still was); 0 for authors mode.
+    last_step_m: float = 0.0
 
     @property
     def spread(self) -> SpreadStats:
@@ -521,6 +524,7 @@ def _run_converged(P, tape, idx, tgt, cfg):
     total = 0
     converged = False
     msg = ""
+    a_prev = a
     for si, (delta, eps) in enumerate(stages):
         last = si == len(stages) - 1
         tol = cfg.tol if last else _STAGE_TOL
@@ -545,6 +549,7 @@ def _run_converged(P, tape, idx, tgt, cfg):
             total += 1
             dec = F - Fn
             if Fn < F:
+                a_prev = a
                 a = a + alpha * da
                 F, aux = Fn, auxn
             if dec <= tol * max(1.0, abs(F)) or alpha < 1e-10:
@@ -560,12 +565,17 @@ def _run_converged(P, tape, idx, tgt, cfg):
             converged = True
             msg = (f"converged: relative decrease <= {cfg.tol:g} at delta {delta:g} m, "
                    f"eps {eps:g} rad")
-    if not converged:
-        log.warning("F_tr converged mode: %s", msg)
     x = tape.pos(None, tape.segments_from_headings(a))
+    last = 0.0
+    if a_prev is not a:
+        x_prev = tape.pos(None, tape.segments_from_headings(a_prev))
+        last = float(np.linalg.norm(x - x_prev, axis=1).max())
+    if not converged:
+        # one call among many: the caller reports the stopped calls once per solve (hops.py)
+        log.debug("F_tr converged mode: %s; the last step moved the path by at most %.3g m", msg, last)
     d = np.linalg.norm(x[idx] - tgt, axis=1)
     dk = np.diff(a, prepend=0.0) - tape.k0
-    return BendResult(x, dk, np.array(hist), total, converged, "converged", cfg, d, msg)
+    return BendResult(x, dk, np.array(hist), total, converged, "converged", cfg, d, msg, last)
 
 
 #: Heading smoothing of the L1 penalty in converged mode, rad: first and last stage. The energy

@@ -18,13 +18,15 @@ keyframes (a hinge rotation stays one).
 from __future__ import annotations
 
 import logging
+import re
 import time
+from contextlib import contextmanager
 from dataclasses import replace
 
 import numpy as np
 
 from .capture import BodyStream, Capture
-from .errors import SolverError
+from .errors import HopsError, SolverError
 from .geometry import interpolate_poses, matrix_to_rotvec
 from .graph_config import GraphConfig
 from .graph_problem import FAMILIES, Problem, build_problem, camera_factors, gated_inside, se3_interpolate
@@ -38,12 +40,82 @@ log = logging.getLogger(__name__)
 
 
 def check_inputs(capture: Capture, cfg: GraphConfig) -> None:
-    if int(capture.camera.gated(cfg.camera.gate).sum()) == 0:
-        raise SolverError(f"{capture.path or capture.meta.name}/camera.npz: no camera localization has "
-                          f"confidence >= {cfg.camera.gate}; the head cannot be placed in the scene")
+    from .solvers import check_camera
+
+    check_camera(capture, cfg.camera.gate, "the head cannot be placed in the scene")
+    from .arm_ik import arm_chain
+
+    b = capture.body
+    where = capture.path or capture.meta.name
+    used = {r for c in capture.contacts for r in c.hand_roles}
+    for role in sorted(used & set(capture.meta.body_roles)):
+        wrist = capture.role_index(role)
+        try:
+            with np.errstate(all="ignore"):
+                chain = arm_chain(b.parents, b.offsets, wrist)
+            ok = chain.L1 > 1e-6 and chain.L2 > 1e-6
+        except (ValueError, IndexError, ZeroDivisionError, FloatingPointError):
+            ok = False
+        if not ok:
+            raise SolverError(f"{where}/body.npz: the {role.replace('_', ' ')} joint '{b.joint_names[wrist]}' "
+                              "has no arm of two bones above it (wrist, elbow, shoulder and a joint above the "
+                              "shoulder, bones longer than 0): the graph solvers turn the arms of contacting "
+                              "hands by two-bone IK")
     for role in ("root", "head", "left_hand", "right_hand"):
         if role not in capture.meta.body_roles:
             raise SolverError(f"{capture.path or capture.meta.name}/meta.json: body_roles has no '{role}'")
+
+
+_VARIABLE_NAMES = {"r": "the root pose at keyframe {i}", "h": "the head pose at keyframe {i}",
+                   "s": "an object's resting pose (rest span {i})", "o": "an object's pose {i} inside an interaction",
+                   "c": "contact point {i}", "d": "hand offset {i}", "W": "X^WZ (IMU world to scene)",
+                   "C": "X^IC (head to camera)", "t": "the camera-IMU time offset"}
+
+
+def describe_failure(solver: str, stage: str, e: BaseException, p: Problem | None = None) -> SolverError:
+    """A GTSAM (or numerical) exception during ``stage`` as one line: the stage, the variable GTSAM
+    names with its time, and the likely cause."""
+    text = " ".join(str(e).split())
+    m = re.search(r"Symbol: ([A-Za-z])(\d+)", text)
+    where, t = "", None
+    if m:
+        c, i = m.group(1), int(m.group(2))
+        where = _VARIABLE_NAMES.get(c, "variable {c}{i}").format(c=c, i=i)
+        if p is not None:
+            from .graph_problem import symbol
+
+            var = p.variables.get(symbol(c, i))
+            if var is not None and np.isfinite(var.time):
+                t = float(var.time)
+            elif c in "rh" and i < len(p.kt):
+                t = float(p.kt[i])
+        where += f" (t={t:.2f} s)" if t is not None else ""
+    if "ndetermina" in text:  # GTSAM spells it Indeterminant and Indeterminate across versions
+        near = f" near t={t:.2f} s" if t is not None else ""
+        cause = (f"the linear system is indeterminate{' at ' + where if where else ''}: a variable without "
+                 f"enough constraints; check the contact intervals (contacts.json) and the camera coverage"
+                 f"{near}")
+    elif where:
+        cause = f"GTSAM failed at {where}: {text[:200]}"
+    else:
+        cause = f"{type(e).__name__}: {text[:200]}"
+    return SolverError(f"{solver}: the {stage} failed: {cause}")
+
+
+@contextmanager
+def solver_stage(solver: str, stage: str, p: Problem | None = None, level: int = logging.INFO):
+    """Log ``stage`` as it starts and ends; any GTSAM or numerical exception inside it becomes a
+    :class:`SolverError` naming the stage and the likely cause (:func:`describe_failure`)."""
+    log.log(level, "%s: %s ...", solver, stage)
+    t0 = time.perf_counter()
+    try:
+        yield
+    except HopsError:
+        raise
+    except (RuntimeError, ValueError, IndexError, ArithmeticError, np.linalg.LinAlgError) as e:
+        log.debug("%s: %s failed", solver, stage, exc_info=True)
+        raise describe_failure(solver, stage, e, p) from e
+    log.log(level, "%s: %s done in %.2f s", solver, stage, time.perf_counter() - t0)
 
 
 def family_graphs(factors) -> dict:
@@ -232,17 +304,19 @@ def camera_inlier_share(factors, values, width: float) -> float | None:
     return inl / len(cams)
 
 
-def prepare(capture: Capture, cfg: GraphConfig) -> tuple[Problem, dict[str, float]]:
+def prepare(capture: Capture, cfg: GraphConfig, solver: str = "graph") -> tuple[Problem, dict[str, float]]:
     """What both graph solvers start from: the inputs checked, the reference registration, the
     problem built; and the time of each step (s). Refuses a capture none of whose gated camera
     localizations falls inside the body recording."""
     check_inputs(capture, cfg)
     times: dict[str, float] = {}
     t0 = time.perf_counter()
-    reg = register(capture, cfg.registration)
+    with solver_stage(solver, "registration"):
+        reg = register(capture, cfg.registration)
     t1 = time.perf_counter()
     times["registration"] = t1 - t0
-    p = build_problem(capture, cfg, reg)
+    with solver_stage(solver, "graph building"):
+        p = build_problem(capture, cfg, reg)
     if len(gated_inside(p, float(reg.camera_time_offset_s))[0]) == 0:
         raise SolverError(f"{capture.path or capture.meta.name}/camera.npz: no gated camera localization falls "
                           f"inside the body recording at the registered time offset")
@@ -269,18 +343,21 @@ def solve_graph(capture: Capture, cfg: GraphConfig) -> SolveResult:
     graph = whole_graph(p.factors + cams)
     log.info("graph: %d keyframes, %d variables, %d factors (%d camera)", len(p.kf), len(p.variables),
              graph.size(), len(cams))
-    res = levenberg_marquardt(graph, values, cfg.lm)
+    name = f"warm start ({first_kernel} stage)" if warm else f"{first_kernel} stage"
+    with solver_stage("graph", name, p):
+        res = levenberg_marquardt(graph, values, cfg.lm, label=f"graph {first_kernel}")
     stages.append({"kernel": first_kernel, "iterations": res.iterations, "error_before": res.error_before,
                    "error_after": res.error_after, "converged": res.converged, "time_s": res.time_s})
     log.info("graph: stage 1 (%s) %d iterations, error %.4g -> %.4g in %.2f s", first_kernel, res.iterations,
              res.error_before, res.error_after, res.time_s)
     final = p.factors + cams
     if first_kernel != cc.kernel:
-        tau = float(res.values.atVector(p.key_offset)[0])
-        cams = camera_factors(p, tau, cc.kernel)
-        final = p.factors + cams
-        graph = whole_graph(final)
-        res = levenberg_marquardt(graph, res.values, cfg.lm)
+        with solver_stage("graph", f"{cc.kernel} stage", p):
+            tau = float(res.values.atVector(p.key_offset)[0])
+            cams = camera_factors(p, tau, cc.kernel)
+            final = p.factors + cams
+            graph = whole_graph(final)
+            res = levenberg_marquardt(graph, res.values, cfg.lm, label=f"graph {cc.kernel}")
         stages.append({"kernel": cc.kernel, "iterations": res.iterations, "error_before": res.error_before,
                        "error_after": res.error_after, "converged": res.converged, "time_s": res.time_s})
         log.info("graph: stage 2 (%s) %d iterations, error %.4g -> %.4g in %.2f s", cc.kernel, res.iterations,
@@ -300,7 +377,8 @@ def solve_graph(capture: Capture, cfg: GraphConfig) -> SolveResult:
     t4 = time.perf_counter()
     times["assemble"] = t4 - t3
     if cfg.covariance:
-        out.object_covariance = object_covariances(p, graph, res.values)
+        with solver_stage("graph", "covariance", p):
+            out.object_covariance = object_covariances(p, graph, res.values)
         times["covariance"] = time.perf_counter() - t4
     return out
 

@@ -38,7 +38,7 @@ from typing import Iterator
 import numpy as np
 
 from .capture import Capture
-from .graph import assemble, calibration_stats, family_errors, family_graphs, prepare
+from .graph import assemble, calibration_stats, family_errors, family_graphs, prepare, solver_stage
 from .graph_config import GraphConfig
 from .graph_problem import Problem, camera_factors, gated_inside
 from .lm import LMConfig, levenberg_marquardt
@@ -313,6 +313,15 @@ def stream(p: Problem, factors, cfg: GraphConfig,
 
     obj_next = {name: 0 for name in p.object_keys}
 
+    def guarded(stage: str, fn, *args, **kw):
+        """``fn`` with GTSAM failures turned into a SolverError naming the stage (logged at DEBUG)."""
+        with solver_stage("graph-window", stage, p, level=logging.DEBUG):
+            return fn(*args, **kw)
+
+    t_span = max(float(p.kt[-1] - p.kt[0]), 1e-9)
+    next_report = 0.1
+    t_wall = time.perf_counter()
+
     def objects_ready(final_only: bool = True):
         for name, keys in p.object_keys.items():
             while obj_next[name] < K and (not final_only or int(keys[obj_next[name]]) in sm.final):
@@ -351,8 +360,13 @@ def stream(p: Problem, factors, cfg: GraphConfig,
         if t >= next_update or k == K - 1:
             next_update = t + wc.update_s
             if k < K - 1:
+                if (t - float(p.kt[0])) / t_span >= next_report:
+                    log.info("graph-window: %.0f%% (t=%.1f s of %.1f s), %d updates, %d LM iterations, %.1f s",
+                             100 * (t - float(p.kt[0])) / t_span, t - float(p.kt[0]), t_span,
+                             len(sm.update_times), sm.iterations, time.perf_counter() - t_wall)
+                    next_report = np.floor((t - float(p.kt[0])) / t_span * 10 + 1) / 10
                 if not warmed:
-                    sm.update(t, marginalize=False)
+                    guarded(f"window update at t={t:.2f} s (warm-up)", sm.update, t, marginalize=False)
                     elapsed = t - float(p.kt[0])
                     if elapsed >= wc.warmup_min_s:
                         cov = sm.covariances([p.key_offset, p.key_head_camera])
@@ -367,16 +381,17 @@ def stream(p: Problem, factors, cfg: GraphConfig,
                             frames = np.array(sorted(cam_ids))
                             sm.remove([cam_ids.pop(int(j)) for j in frames])
                             feed(camera_factors(p, tau_now(), cfg.camera.kernel, frames=frames), t)
-                            sm.update(t, lm=cfg.lm)
+                            guarded(f"calibration solve at the end of the warm-up (t={t:.2f} s)", sm.update, t,
+                                    lm=cfg.lm)
                             warmed = True
                             warm_at, warm_sigma = elapsed, sigma
                 else:
-                    sm.update(t)
+                    guarded(f"window update at t={t:.2f} s", sm.update, t)
                 while nxt < K and all(q in sm.final for q in own[nxt]):
                     yield emit(nxt)
                     nxt += 1
                 yield from objects_ready()
-    sm.flush()
+    guarded(f"final window solve (t={float(p.kt[-1]):.2f} s)", sm.flush)
     for k in np.flatnonzero(~emitted):
         yield emit(int(k))
     yield from objects_ready(final_only=False)
@@ -437,7 +452,7 @@ def solve_window(capture: Capture, cfg: GraphConfig) -> SolveResult:
     if cfg.covariance:
         log.warning("graph-window: covariance=true is computed by the batch solver only (--solver graph); "
                     "the window's result has no object covariance")
-    p, times = prepare(capture, cfg)
+    p, times = prepare(capture, cfg, "graph-window")
     reg = p.reg
     n_cams = len(gated_inside(p, float(reg.camera_time_offset_s))[0])
     t2 = time.perf_counter()

@@ -24,6 +24,7 @@ from __future__ import annotations
 import logging
 import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -32,7 +33,7 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation, Slerp
 
 from .anchors import Anchor, AnchorConfig, object_anchors
-from .bending import bend_pose, bend_trajectory
+from .bending import BendResult, bend_pose, bend_trajectory_result
 from .capture import BodyStream, Capture, ContactInterval
 from .errors import SolverError
 from .geometry import make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix
@@ -203,7 +204,7 @@ def relocate_hands(hands: np.ndarray, object_points: np.ndarray, iterations: int
 
 
 def spread_offset(path_xy: np.ndarray, s: int, e: int, offset_xy: np.ndarray, window: int,
-                  tape: TapeConfig) -> np.ndarray:
+                  tape: TapeConfig, record: list | None = None) -> np.ndarray:
     """The XY path with the frames of an interaction [s, e] moved by ``offset_xy``, the change
     spread with F_tr from one control point over ``window`` frames before s (a tape fixed at
     frame s - window, control point at s) and, mirrored, after e. Frames farther away keep their
@@ -215,7 +216,7 @@ def spread_offset(path_xy: np.ndarray, s: int, e: int, offset_xy: np.ndarray, wi
     if s - a >= 2:
         ctrl = np.full((s - a + 1, 2), np.nan)
         ctrl[-1] = path_xy[s] + offset_xy
-        out[a:s + 1] = _bend(path_xy[a:s + 1], ctrl, win_tape)
+        out[a:s + 1] = _bend(path_xy[a:s + 1], ctrl, win_tape, record, "relocation.tape")
     else:
         out[a:s + 1] += offset_xy
     reached = out[s] - path_xy[s]
@@ -225,7 +226,7 @@ def spread_offset(path_xy: np.ndarray, s: int, e: int, offset_xy: np.ndarray, wi
         seg = path_xy[e:b + 1][::-1]
         ctrl = np.full((len(seg), 2), np.nan)
         ctrl[-1] = path_xy[e] + reached
-        out[e:b + 1] = _bend(seg, ctrl, win_tape)[::-1]
+        out[e:b + 1] = _bend(seg, ctrl, win_tape, record, "relocation.tape")[::-1]
     else:
         out[e:b + 1] = path_xy[e:b + 1] + reached
     return out
@@ -260,13 +261,38 @@ def project_on_hinge_circle(points: np.ndarray, point: np.ndarray, axis: np.ndar
     return point + np.outer(along, axis) + radial
 
 
-def _bend(points_xy: np.ndarray, control: np.ndarray, tape: TapeConfig) -> np.ndarray:
+def _bend(points_xy: np.ndarray, control: np.ndarray, tape: TapeConfig, record: list | None = None,
+          setting: str = "") -> np.ndarray:
+    """F_tr with a tape's settings; ``record`` collects (``setting``, :class:`BendResult`) so that
+    the solve reports the calls that stopped at their iteration cap once (:func:`_report_bends`)."""
     params = {"lam": tape.lam, "anchor": tape.anchor, "penalty": tape.penalty}
     if tape.mode == "authors":
         params["lr"] = tape.lr
     if tape.iterations is not None:
         params["iterations"] = tape.iterations
-    return bend_trajectory(points_xy, control, mode=tape.mode, **params)
+    r = bend_trajectory_result(points_xy, control, mode=tape.mode, **params)
+    if record is not None:
+        record.append((setting, r))
+    return r.path
+
+
+def _report_bends(variant: str, bends: list[tuple[str, BendResult]], stats: dict) -> None:
+    """One line per solve for the F_tr calls (converged mode) that stopped at their iteration cap,
+    with how far their last step still moved the path; counts into ``stats``."""
+    capped = [(k, r) for k, r in bends if r.mode == "converged" and not r.converged]
+    stats["ftr_calls"] = len(bends)
+    stats["ftr_capped"] = len(capped)
+    if not capped:
+        return
+    worst = max(r.last_step_m for _, r in capped)
+    stats["ftr_capped_last_step_m"] = worst
+    keys = sorted({k for k, _ in capped})
+    caps = sorted({r.iterations for _, r in capped})
+    level = logging.WARNING if worst > 0.01 else logging.INFO
+    log.log(level, "%s: %d of %d F_tr calls (%s) stopped at their cap of %s steps before the convergence "
+                   "test; their last step still moved the path by at most %.2g cm, so the result is close to "
+                   "but not exactly the converged tape (more steps: --set %s.iterations=N)", variant,
+            len(capped), len(bends), ", ".join(keys), "/".join(str(c) for c in caps), 100 * worst, keys[0])
 
 
 def arm_chain_joints(parents: np.ndarray, hand_joints: list[int]) -> np.ndarray:
@@ -302,10 +328,9 @@ def _timed(state: _State, name: str, t0: float) -> float:
 
 
 def _check_inputs(capture: Capture, cfg: HopsConfig) -> None:
-    n_gate = int(capture.camera.gated(cfg.gate).sum())
-    if n_gate == 0:
-        raise SolverError(f"{capture.path or capture.meta.name}/camera.npz: no camera localization has "
-                          f"confidence >= {cfg.gate}; the head path cannot be registered or bent")
+    from .solvers import check_camera
+
+    check_camera(capture, cfg.gate, "the head path cannot be registered or bent")
 
 
 def _anchors_for(capture: Capture, reg: RegistrationResult, cfg: HopsConfig) -> dict[str, list[Anchor | None]]:
@@ -325,47 +350,68 @@ def _missing_anchor(capture: Capture, c: ContactInterval, i: int) -> SolverError
                        f"localization with enough confidence before the interaction starts")
 
 
+@contextmanager
+def _step(variant: str, name: str, level: int = logging.INFO):
+    """Log a step of the pipeline as it starts and ends; a numerical failure inside it (a singular
+    or non-finite linear system) becomes a :class:`SolverError` naming the step."""
+    log.log(level, "%s: %s ...", variant, name)
+    t0 = time.perf_counter()
+    try:
+        yield
+    except np.linalg.LinAlgError as e:
+        raise SolverError(f"{variant}: the {name} step failed: {e} (a singular or non-finite linear system; "
+                          "check the capture's poses and calibration around this step)") from e
+    except FloatingPointError as e:
+        raise SolverError(f"{variant}: the {name} step failed: {e}") from e
+    log.log(level, "%s: %s done in %.2f s", variant, name, time.perf_counter() - t0)
+
+
 def solve_reference(capture: Capture, cfg: HopsConfig, variant: Variant = "hops") -> SolveResult:
     """Run the reference pipeline (``hops``) or one of its baselines (``hps``, ``hps-vol``)."""
     _check_inputs(capture, cfg)
     t0 = time.perf_counter()
     state = _State(capture.body, {}, {}, {"variant": variant})
+    bends: list[tuple[str, BendResult]] = []
 
-    log.info("%s: registration", variant)
-    reg = register(capture, cfg.registration)
-    state.stats["registration"] = {"estimated": list(reg.estimated),
-                                   "camera_time_offset_s": reg.camera_time_offset_s}
-    state.body = body_in_world(capture.body, reg.T_world_imu)
+    with _step(variant, "registration"):
+        reg = register(capture, cfg.registration)
+        state.stats["registration"] = {"estimated": list(reg.estimated),
+                                       "camera_time_offset_s": reg.camera_time_offset_s}
+        state.body = body_in_world(capture.body, reg.T_world_imu)
     t0 = _timed(state, "registration", t0)
 
     # steps 4-5: bend the head path to the gated camera positions, carry the change to the body
-    x, _ = fk(state.body)
-    head = x[:, capture.role_index("head")]
-    control = camera_head_controls(capture, reg, cfg.gate)
-    state.stats["head_control_points"] = int(np.isfinite(control[:, 0]).sum())
-    log.info("%s: bending the head path to %d camera positions", variant, state.stats["head_control_points"])
-    bent = _bend(head[:, :2], control, cfg.head_tape)
-    state.body = apply_xy_correction(state.body, head[:, :2], bent)
+    with _step(variant, "head path bending (F_tr)"):
+        x, _ = fk(state.body)
+        head = x[:, capture.role_index("head")]
+        control = camera_head_controls(capture, reg, cfg.gate)
+        state.stats["head_control_points"] = int(np.isfinite(control[:, 0]).sum())
+        log.info("%s: bending the head path to %d camera positions", variant, state.stats["head_control_points"])
+        bent = _bend(head[:, :2], control, cfg.head_tape, bends, "head_tape")
+        state.body = apply_xy_correction(state.body, head[:, :2], bent)
     t0 = _timed(state, "head_bending", t0)
 
     n = capture.body.n_frames
-    anchors = _anchors_for(capture, reg, cfg)
-    for name in capture.objects:
-        first = next(a for a in anchors[name] if a is not None)
-        start = anchors[name][0] if anchors[name][0] is not None else first
-        state.objects[name] = np.repeat(start.T_world_object[None], n, axis=0)
+    with _step(variant, "object anchors"):
+        anchors = _anchors_for(capture, reg, cfg)
+        for name in capture.objects:
+            first = next(a for a in anchors[name] if a is not None)
+            start = anchors[name][0] if anchors[name][0] is not None else first
+            state.objects[name] = np.repeat(start.T_world_object[None], n, axis=0)
     t0 = _timed(state, "anchors", t0)
 
     if variant == "hps":
         # the object never moves: it rests at its first anchor
-        return _finish(capture, state, reg, variant)
+        return _finish(capture, state, reg, variant, bends)
 
     order = sorted(range(len(capture.contacts)), key=lambda i: capture.contacts[i].start)
     seen: dict[str, int] = {}
     from tqdm import tqdm
 
-    for i in tqdm(order, desc=f"{variant}: interactions", unit="interaction", leave=False,
-                  disable=not sys.stderr.isatty() or len(order) < 3):
+    bar = sys.stderr.isatty() and len(order) >= 3
+    level = logging.DEBUG if bar else logging.INFO  # a bar on a terminal, else one line per interaction
+    for j, i in enumerate(tqdm(order, desc=f"{variant}: interactions", unit="interaction", leave=False,
+                               disable=not bar)):
         c = capture.contacts[i]
         k = seen.get(c.object, 0)
         seen[c.object] = k + 1
@@ -374,18 +420,21 @@ def solve_reference(capture: Capture, cfg: HopsConfig, variant: Variant = "hops"
             raise _missing_anchor(capture, c, i)
         s, e = interval_frames(capture.body.t, c)
         T_obj = state.objects[c.object]
-        if variant == "hps-vol":
-            end = after.T_world_object if after is not None else before.T_world_object
-            T_obj[s:e + 1] = interpolate_poses_linear(before.T_world_object, end, e - s + 1)
-            T_obj[e + 1:] = end
-            continue
-        _interaction(capture, state, cfg, c, s, e, before, after)
+        name = (f"interaction {j + 1}/{len(order)} (contacts.json intervals[{i}], '{c.object}', "
+                f"{c.start:.2f}-{c.end:.2f} s)")
+        with _step(variant, name, level):
+            if variant == "hps-vol":
+                end = after.T_world_object if after is not None else before.T_world_object
+                T_obj[s:e + 1] = interpolate_poses_linear(before.T_world_object, end, e - s + 1)
+                T_obj[e + 1:] = end
+                continue
+            _interaction(capture, state, cfg, c, s, e, before, after, bends)
         t0 = _timed(state, "interactions", t0)
-    return _finish(capture, state, reg, variant)
+    return _finish(capture, state, reg, variant, bends)
 
 
 def _interaction(capture: Capture, state: _State, cfg: HopsConfig, c: ContactInterval, s: int, e: int,
-                 before: Anchor, after: Anchor | None) -> None:
+                 before: Anchor, after: Anchor | None, bends: list | None = None) -> None:
     """Sec. 4.2-4.3 for one interaction: relocation, tracking from the hands, refinement."""
     obj = capture.objects[c.object]
     O_s = before.T_world_object
@@ -401,7 +450,7 @@ def _interaction(capture: Capture, state: _State, cfg: HopsConfig, c: ContactInt
                             cfg.relocation.xy_only)
     root = state.body.root_translation[:, :2].copy()
     w = int(round(cfg.relocation.window_s / float(np.median(np.diff(capture.body.t)))))
-    bent = spread_offset(root, s, e, offset[:2], w, cfg.relocation.tape)
+    bent = spread_offset(root, s, e, offset[:2], w, cfg.relocation.tape, bends)
     state.body = apply_xy_correction(state.body, root, bent)
     if not cfg.relocation.xy_only and abs(offset[2]) > 0:
         tr = state.body.root_translation.copy()
@@ -427,7 +476,7 @@ def _interaction(capture: Capture, state: _State, cfg: HopsConfig, c: ContactInt
             ctrl = np.full((len(h), 2), np.nan)
             ctrl[0], ctrl[-1] = c_s[:2], c_e[:2]
             hb = h.copy()
-            hb[:, :2] = _bend(h[:, :2], ctrl, cfg.hand_tape)
+            hb[:, :2] = _bend(h[:, :2], ctrl, cfg.hand_tape, bends, "hand_tape")
             if hinge is not None:
                 rel = c_s - hinge.point
                 radius = float(np.linalg.norm(rel - (rel @ hinge.axis) * hinge.axis))
@@ -467,7 +516,9 @@ def _deform_pose(capture: Capture, body: BodyStream, pcfg: PoseBendConfig, s: in
     return replace(body, local_rotvec=out.local_rotvec, root_translation=out.root_translation)
 
 
-def _finish(capture: Capture, state: _State, reg: RegistrationResult, variant: str) -> SolveResult:
+def _finish(capture: Capture, state: _State, reg: RegistrationResult, variant: str,
+            bends: list | None = None) -> SolveResult:
+    _report_bends(variant, bends or [], state.stats)
     return SolveResult(solver=variant, capture_name=capture.meta.name, body=state.body,
                        roles=dict(capture.meta.body_roles), objects=state.objects,
                        stage_times=state.stage_times, stats=state.stats,

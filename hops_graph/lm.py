@@ -69,8 +69,11 @@ def _damping(gtsam, values, lam: float):
     return damp
 
 
-def levenberg_marquardt(graph, values, config: LMConfig | None = None) -> LMResult:
-    """Minimize ``graph.error`` from ``values`` (left unchanged); returns an :class:`LMResult`."""
+def levenberg_marquardt(graph, values, config: LMConfig | None = None, label: str | None = None) -> LMResult:
+    """Minimize ``graph.error`` from ``values`` (left unchanged); returns an :class:`LMResult`.
+
+    With a ``label`` every outer iteration is logged at INFO as one line (iteration, error, lambda,
+    time since the start), for progress on long solves; without one at DEBUG (many small solves)."""
     import gtsam
 
     cfg = config or LMConfig()
@@ -106,6 +109,8 @@ def levenberg_marquardt(graph, values, config: LMConfig | None = None) -> LMResu
             lam *= cfg.lambda_factor
             if lam > cfg.lambda_upper:
                 break
+        log.log(logging.INFO if label else logging.DEBUG, "%s: LM iteration %d: error %.6g, lambda %.1e, %.2f s",
+                label or "LM", it, err, lam, time.perf_counter() - t0)
         if not accepted:
             log.debug("LM: lambda above %g without a decrease; stopping", cfg.lambda_upper)
             converged = True  # no further decrease is possible at this linearization point

@@ -52,3 +52,17 @@ def get_solver(name: str) -> Solver:
         raise ConfigError(f"unknown solver '{name}' (known: {', '.join(_REGISTRY)})")
     module, attr = _REGISTRY[name]
     return getattr(importlib.import_module(module), attr)
+
+
+def check_camera(capture, gate: float, why: str) -> None:
+    """Refuse a capture that holds no camera localization a solver can use, saying which case it
+    is: no ``camera.npz`` at all (IMU data imported alone), or one without a localization at or
+    above the confidence ``gate``. ``why``: what the solver cannot do without it."""
+    from .errors import SolverError
+
+    where = capture.path or capture.meta.name
+    if len(capture.camera.t) == 0:
+        raise SolverError(f"{where}: the capture has no camera.npz (IMU data imported alone); solving needs "
+                          f"head-camera localizations in the scene (camera.npz, docs/format.md): {why}")
+    if int(capture.camera.gated(gate).sum()) == 0:
+        raise SolverError(f"{where}/camera.npz: no camera localization has confidence >= {gate:g}; {why}")
