@@ -663,9 +663,25 @@ class _BoundedGzip(io.RawIOBase):
         super().close()
 
 
+def _check_gzip(path: Path) -> int:
+    """Decompress a gzip file once without keeping the output, refusing it as :class:`_BoundedGzip`
+    does; returns the decompressed size. A bomb is refused after at most BOMB_RATIO_FROM_BYTES
+    (or MAX_DECOMPRESSED_BYTES) of output, in a fraction of a second, before any row is parsed."""
+    stream = _BoundedGzip(path)
+    try:
+        buf = bytearray(1 << 20)
+        while stream.readinto(buf):
+            pass
+        return stream.out
+    finally:
+        stream.close()
+
+
 def _open_text(path: Path):
-    """A text stream of a (possibly gzip) file, bounded as :class:`_BoundedGzip` or by MAX_TEXT_BYTES."""
+    """A text stream of a (possibly gzip) file, bounded as :class:`_BoundedGzip` or by MAX_TEXT_BYTES.
+    A gzip file is checked whole by :func:`_check_gzip` first."""
     if path.suffix.lower() == ".gz":
+        _check_gzip(path)
         return io.TextIOWrapper(io.BufferedReader(_BoundedGzip(path), 1 << 20), encoding="utf-8", newline="")
     _file_size(path, MAX_TEXT_BYTES, "a text file (hops_graph.limits.MAX_DECOMPRESSED_BYTES)")
     return open(path, encoding="utf-8", newline="")
@@ -848,22 +864,30 @@ def _read_npz(path: Path, keys: Sequence[str]) -> dict[str, np.ndarray]:
                 _fail(path, f"decompresses {info.compress_size} bytes into {info.file_size} bytes, a ratio above "
                             f"{limits.MAX_COMPRESSION_RATIO} to 1: refused as a decompression bomb "
                             "(hops_graph.limits.MAX_COMPRESSION_RATIO)", key=k)
-            with zf.open(info) as f:
-                version = np.lib.format.read_magic(f)
-                if version == (1, 0):
-                    shape, _, dtype = np.lib.format.read_array_header_1_0(f)
-                elif version == (2, 0):
-                    shape, _, dtype = np.lib.format.read_array_header_2_0(f)
-                else:
-                    _fail(path, f"is a .npy array of format version {version[0]}.{version[1]} (1.0 or 2.0 expected)",
-                          key=k)
+            try:
+                with zf.open(info) as f:
+                    version = np.lib.format.read_magic(f)
+                    if version == (1, 0):
+                        shape, _, dtype = np.lib.format.read_array_header_1_0(f)
+                    elif version == (2, 0):
+                        shape, _, dtype = np.lib.format.read_array_header_2_0(f)
+                    else:
+                        _fail(path, f"is a .npy array of format version {version[0]}.{version[1]} "
+                                    "(1.0 or 2.0 expected)", key=k)
+            except CaptureError:
+                raise
+            except (ValueError, EOFError, OSError, zipfile.BadZipFile, zlib.error, SyntaxError) as e:
+                _fail(path, f"has an unreadable .npy header: {_describe(e)}", key=k)
             if dtype.hasobject:
                 _fail(path, "holds an object array (needs pickle, refused)", key=k)
             limits.check_elements(math.prod(shape), path, key=k)
             if math.prod(shape) * dtype.itemsize > info.file_size:
                 _fail(path, f"is truncated: shape {tuple(shape)} needs more bytes than the member holds", key=k)
-            with zf.open(info) as f:
-                out[k] = np.lib.format.read_array(f, allow_pickle=False)
+            try:
+                with zf.open(info) as f:
+                    out[k] = np.lib.format.read_array(f, allow_pickle=False)
+            except (ValueError, EOFError, OSError, zipfile.BadZipFile, zlib.error) as e:
+                _fail(path, f"is not a readable .npy array: {_describe(e)}", key=k)
     return out
 
 
