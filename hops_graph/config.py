@@ -58,7 +58,7 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
                 if str(a) == value:
                     return a
         if value not in allowed:
-            raise ConfigError(f"config key '{key}': {value!r} is not one of {', '.join(map(repr, allowed))}")
+            raise ConfigError(f"config key '{key}': {_short(value)} is not one of {', '.join(map(repr, allowed))}")
         return value
     if origin in (typing.Union, types.UnionType):
         args = get_args(tp)
@@ -73,7 +73,7 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
                 return _coerce(value, a, key)
             except ConfigError as e:
                 errors.append(str(e))
-        raise ConfigError(f"config key '{key}': {value!r} fits none of {tp}")
+        raise ConfigError(f"config key '{key}': {_short(value)} fits none of {tp}")
     if origin in (tuple, list):
         if isinstance(value, str):
             s = value.strip()
@@ -81,11 +81,11 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
                 try:
                     value = json.loads(s)
                 except json.JSONDecodeError as e:
-                    raise ConfigError(f"config key '{key}': cannot parse {value!r} as a list: {e}") from None
+                    raise ConfigError(f"config key '{key}': cannot parse {_short(value)} as a list: {e}") from None
             else:
                 value = [p for p in (x.strip() for x in s.split(",")) if p]
         if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"config key '{key}': expected a list, got {value!r}")
+            raise ConfigError(f"config key '{key}': expected a list, got {_short(value)}")
         args = get_args(tp)
         if origin is tuple and len(args) == 2 and args[1] is Ellipsis:
             return tuple(_coerce(v, args[0], key) for v in value)
@@ -102,10 +102,10 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
             return True
         if isinstance(value, str) and value.lower() in ("false", "0", "no", "off"):
             return False
-        raise ConfigError(f"config key '{key}': expected true or false, got {value!r}")
+        raise ConfigError(f"config key '{key}': expected true or false, got {_short(value)}")
     if tp is int:
         if isinstance(value, bool):
-            raise ConfigError(f"config key '{key}': expected an integer, got {value!r}")
+            raise ConfigError(f"config key '{key}': expected an integer, got {_short(value)}")
         try:
             if isinstance(value, float) and not value.is_integer():
                 raise ValueError
@@ -114,7 +114,7 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
             raise ConfigError(f"config key '{key}': expected an integer, got {_short(value)}") from None
     if tp is float:
         if isinstance(value, bool):
-            raise ConfigError(f"config key '{key}': expected a number, got {value!r}")
+            raise ConfigError(f"config key '{key}': expected a number, got {_short(value)}")
         try:
             x = float(value)
         except (TypeError, ValueError, OverflowError):
@@ -161,11 +161,11 @@ def parse_set_options(pairs: list[str]) -> dict:
     out: dict = {}
     for p in pairs or []:
         if "=" not in p:
-            raise ConfigError(f"--set expects key=value, got {p!r}")
+            raise ConfigError(f"--set expects key=value, got {_short(p)}")
         key, value = p.split("=", 1)
         key = key.strip()
         if not key:
-            raise ConfigError(f"--set expects key=value, got {p!r}")
+            raise ConfigError(f"--set expects key=value, got {_short(p)}")
         d = out
         parts = key.split(".")
         for part in parts[:-1]:

@@ -184,7 +184,7 @@ def _standoff(skel: Skeleton, contacts: dict, y_c: float, lean: float, ratio: fl
             return float(np.mean(xs)), float(crouch)
     raise ConfigError(f"scenario '{scenario}': a body with {L:.2f} m arms cannot reach the contact points "
                       f"{[np.round(p, 3).tolist() for p in contacts.values()]} at {ratio:.2f} arm lengths even "
-                      "crouching 0.25 m (try another body_height_m or arm_reach_ratio)")
+                      "crouching 0.25 m (try another --set scenario.body_height_m=... or scenario.arm_reach_ratio=...)")
 
 
 def _phases(cfg: ScenarioConfig, n_move: int):
