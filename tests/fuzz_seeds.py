@@ -50,7 +50,7 @@ try:  # the worker process needs no hypothesis
 except ImportError:  # pragma: no cover
     st = None
 
-FINE = ("ok", "hops")
+FINE = ("ok", "hops", "skipped")
 #: Memory a reader may allocate beyond the worker's size after its imports, bytes.
 DEFAULT_MEMORY_BUDGET = 1024**3
 #: Per-example time limit of the CI test, s (readers take ~10-50 ms on the seeds).
@@ -269,6 +269,8 @@ _CAPTURE_FILES = {
 TARGETS: dict[str, Target] = {}
 for _f, _k in _CAPTURE_FILES.items():
     TARGETS[f"capture:{_f}"] = Target(f"capture:{_f}", _capture_seed, _f, _k, "capture", "")
+TARGETS["capture:objects/box/"] = Target("capture:objects/box/", _capture_seed, "objects/box", "folder",
+                                         "capture", "")
 for _t in (
     Target("hps_motion", _hps_motion_seed, "motion.pkl", "pickle", "body_file", "motion.pkl"),
     Target("hps_camera", _hps_camera_seed, "camera.json", "json", "hps_camera", "camera.json"),
@@ -282,6 +284,49 @@ for _t in (
     Target("bvh", _bvh_seed, "clip.bvh", "bvh", "body_file", "clip.bvh"),
     Target("amass", _amass_seed, "clip_poses.npz", "npz", "body_file", "clip_poses.npz"),
     Target("config", _config_seed, "config.toml", "toml", "config", "config.toml"),
+):
+    TARGETS[_t.name] = _t
+
+
+def _merge(*seeds: Callable[[], Files]) -> Callable[[], Files]:
+    def build() -> Files:
+        out: Files = {}
+        for s in seeds:
+            out.update(s())
+        return out
+
+    build.__name__ = "_".join(s.__name__ for s in seeds)
+    return build
+
+
+def _box_model_seed() -> Files:
+    import trimesh
+
+    b = io.BytesIO()
+    trimesh.creation.box(extents=(0.8, 0.05, 2.0)).export(b, file_type="ply")
+    return {"door_model.ply": b.getvalue()}
+
+
+# End-to-end imports (import_capture writes and re-reads a capture): ``entry`` is the import
+# kind, the sources and options are given by IMPORTS.
+IMPORTS: dict[str, tuple[str, tuple[str, ...], dict[str, str]]] = {
+    "import:tum": ("tum", ("traj.txt",), {"body": "clip.bvh"}),
+    "import:aria": ("aria", (".",), {"body": "clip.bvh"}),
+    "import:hps": ("hps", ("motion.pkl", "camera.json"), {}),
+    "import:ireplica": ("ireplica", ("door.json", "motion.json"), {"model": "door_model.ply"}),
+    "import:amass": ("amass", ("clip_poses.npz",), {}),
+    "import:bvh": ("bvh", ("clip.bvh",), {}),
+}
+for _t in (
+    Target("import:tum", _merge(_tum_seed, _bvh_seed), "traj.txt", "tum", "import", "import:tum"),
+    Target("import:aria", _merge(_aria_trajectory_seed, _aria_points_seed, _bvh_seed),
+           "closed_loop_trajectory.csv", "csv", "import", "import:aria"),
+    Target("import:hps", _merge(_hps_motion_seed, _hps_camera_seed), "camera.json", "json", "import",
+           "import:hps"),
+    Target("import:ireplica", _merge(_ireplica_object_seed, _ireplica_motion_seed, _box_model_seed),
+           "door.json", "json", "import", "import:ireplica"),
+    Target("import:amass", _amass_seed, "clip_poses.npz", "npz", "import", "import:amass"),
+    Target("import:bvh", _bvh_seed, "clip.bvh", "bvh", "import", "import:bvh"),
 ):
     TARGETS[_t.name] = _t
 
@@ -331,6 +376,7 @@ if st is not None:
     )
     json_scalars = st.one_of(
         st.none(), st.booleans(), st.integers(-2**70, 2**70), st.sampled_from(HUGE_NUMBERS),
+        st.sampled_from([1.0, 1, True, "1", 0.5, -0.0, 2, 3, [], {}, [0, 0, 0], [1, 0, 0, 0]]),
         st.floats(allow_nan=True, allow_infinity=True), weird_text)
     json_values = st.recursive(json_scalars,
                                lambda kids: st.one_of(st.lists(kids, max_size=5),
@@ -536,7 +582,7 @@ if st is not None:
             return _zip(members, compress=True), "same arrays, deflate-compressed"
         # a compressed member of zeros that unpacks to much more than the archive
         k = draw(st.sampled_from(keys))
-        n = draw(st.sampled_from([2**22, 2**25] if heavy else [2**22]))  # float64: 32 MiB, 256 MiB
+        n = draw(st.sampled_from([2**22, 2**25] if heavy else [2**20]))  # float64: 32 or 256 MiB; 8 MiB
         hdr = io.BytesIO()
         np.lib.format.write_array_header_1_0(hdr, {"descr": "<f8", "fortran_order": False, "shape": (n,)})
         zb = io.BytesIO()
@@ -863,11 +909,45 @@ if st is not None:
         kind = draw(st.sampled_from(["dir", "fifo", "devzero", "symlink-out", "missing"]))
         return Special(kind, data if kind == "symlink-out" else b""), f"the file is a {kind}"
 
+    OBJECT_NAMES = ["a" * 250, "a" * 101, "a" * 100, "x y", "\u00e9" * 60, ".hidden", "-rf", "con", "a\\b",
+                    "box\nx", "..", "~", "$HOME", "\u202ebox", " box", "box ", "CAPS"]
+
+    @st.composite
+    def folder_damage(draw, files: Files, folder: str):
+        """Rename an object's folder (and every reference to it) or replace it by a file."""
+        op = draw(st.sampled_from(["rename"] * 4 + ["file", "empty"]))
+        old = folder.rsplit("/", 1)[-1]
+        inside = {k: v for k, v in files.items() if k.startswith(folder + "/")}
+        out = {k: v for k, v in files.items() if k not in inside}
+        if op == "file":
+            out[folder] = b"not a folder"
+            return out, "the object folder is a file"
+        if op == "empty":
+            out[folder] = Special("dir")
+            return out, "the object folder is empty"
+        new = draw(st.one_of(st.sampled_from(OBJECT_NAMES), st.text(min_size=1, max_size=20).filter(
+            lambda x: "/" not in x and "\x00" not in x and x not in (".", ".."))))
+        parent = folder.rsplit("/", 1)[0]
+        for k, v in inside.items():
+            out[parent + "/" + new + k[len(folder):]] = v
+        if "contacts.json" in out:
+            c = json.loads(out["contacts.json"])
+            for it in c.get("intervals", []):
+                if it.get("object") == old:
+                    it["object"] = new
+            out["contacts.json"] = json.dumps(c).encode("utf-8", "surrogatepass")
+        g = f"gt/objects/{old}.npz"
+        if g in out:
+            out[f"gt/objects/{new}.npz"] = out.pop(g)
+        return out, f"object folder renamed {new!r}"[:120]
+
     def damaged(name: str, structural_weight: int = 3, heavy: bool = False):
         """Strategy of :class:`Example` for target ``name``: the seed with its file damaged.
         ``heavy`` adds decompression bombs of 128-256 MiB (slow; the tool's ``--heavy``)."""
         t = TARGETS[name]
         files = seed_files(t)
+        if t.kind == "folder":
+            return folder_damage(files, t.file).map(lambda r: Example(name, r[0], f"{t.file}: {r[1]}"))
         data = files[t.file]
         structural = STRUCTURAL[t.kind](data, heavy)
         strat = st.one_of(*([structural] * structural_weight), byte_damage(data))
@@ -1077,6 +1157,10 @@ def check_result(call: str, r: Any) -> list[str]:
         if not _finite(r) or r.ndim != 2 or r.shape[1] != 3 or not len(r):
             return ["points not a non-empty finite (P,3) array"]
         return []
+    if call == "import":
+        from hops_graph.capture import read_capture
+
+        return _check_capture(read_capture(r.path))
     if call in ("config", "selftest-alloc"):
         return []
     return [f"unknown call {call}"]
@@ -1088,6 +1172,11 @@ def _call(call: str, root: Path, entry: str):
 
         return read_capture(root)
     from hops_graph.io import importers as imp
+
+    if call == "import":
+        kind, sources, options = IMPORTS[entry]
+        return imp.import_capture(kind, [root / s for s in sources], root.parent / "imported",
+                                  **{k: root / v for k, v in options.items()})
 
     p = root / entry
     if call == "body_file":
@@ -1124,7 +1213,10 @@ def run_one(call: str, files: Files, entry: str, workdir: Path) -> Outcome:
     root.mkdir()
     t0 = time.perf_counter()
     try:
-        materialize(files, root)
+        try:
+            materialize(files, root)
+        except OSError as e:  # the damage cannot be made on this file system (a name too long)
+            return Outcome("skipped", type(e).__name__, str(e))
         t0 = time.perf_counter()
         r = _call(call, root, entry)
         dt = time.perf_counter() - t0
@@ -1144,6 +1236,10 @@ def run_one(call: str, files: Files, entry: str, workdir: Path) -> Outcome:
         tb = traceback.extract_tb(e.__traceback__)
         last = tb[-1] if tb else None
         where = f"{Path(last.filename).name}:{last.lineno} in {last.name}" if last else ""
+        ours = [fr for fr in tb if "/hops_graph/" in fr.filename.replace(os.sep, "/")]
+        if ours and ours[-1] is not last:
+            fr = ours[-1]
+            where += f" (from hops_graph/{fr.filename.replace(os.sep, '/').split('/hops_graph/')[-1]}:{fr.lineno} in {fr.name})"
         msg = str(e).replace(str(root), "<in>")
         if isinstance(e, HopsError):
             text = str(e)
