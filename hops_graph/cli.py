@@ -183,7 +183,15 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
     from .io.exporters import export_result
 
-    frames = [int(x) for x in args.frames.split(",")] if args.frames else None
+    frames = None
+    if args.frames is not None:
+        try:
+            frames = [int(x) for x in args.frames.split(",") if x.strip()]
+        except ValueError:
+            from .errors import ConfigError
+
+            raise ConfigError(f"--frames expects comma-separated body-frame indices such as 0,120,480, "
+                              f"got '{args.frames}'") from None
     out = Path(args.out) if args.out else Path(args.result) / f"export-{args.to}"
     files = export_result(args.result, args.to, out, frames=frames, capture=args.capture, overwrite=args.force)
     for f in files:

@@ -110,7 +110,7 @@ def _check_frames(frames: Sequence[int] | None, n_frames: int, file: Path) -> li
     out = []
     for f in frames:
         if isinstance(f, (bool, np.bool_)) or not isinstance(f, (int, np.integer)):
-            raise ConfigError(f"frames must be integer body-frame indices, got {f!r}")
+            raise ConfigError(f"--frames must be integer body-frame indices, got '{f}'")
         if not 0 <= int(f) < n_frames:
             raise CaptureError(file, f"frame index is outside the recording (body frames "
                                      f"0..{n_frames - 1})", key="frames", frame=int(f))
