@@ -76,6 +76,7 @@ import json
 import logging
 import math
 import struct
+import tokenize
 import zipfile
 import zlib
 from dataclasses import dataclass, field
@@ -207,7 +208,7 @@ def _describe(e: BaseException) -> str:
 #: CaptureError naming the file.
 _PARSE_ERRORS = (ValueError, TypeError, KeyError, IndexError, AttributeError, UnicodeDecodeError,
                  EOFError, zlib.error, struct.error, OverflowError, zipfile.BadZipFile,
-                 np.linalg.LinAlgError, csv.Error, RecursionError, MemoryError)
+                 np.linalg.LinAlgError, csv.Error, RecursionError, MemoryError, SyntaxError, tokenize.TokenError)
 
 
 def _robust(what: str) -> Callable:
@@ -876,7 +877,7 @@ def _read_npz(path: Path, keys: Sequence[str]) -> dict[str, np.ndarray]:
                                     "(1.0 or 2.0 expected)", key=k)
             except CaptureError:
                 raise
-            except (ValueError, EOFError, OSError, zipfile.BadZipFile, zlib.error, SyntaxError) as e:
+            except Exception as e:  # numpy parses the header text with ast/tokenize: any error there
                 _fail(path, f"has an unreadable .npy header: {_describe(e)}", key=k)
             if dtype.hasobject:
                 _fail(path, "holds an object array (needs pickle, refused)", key=k)
