@@ -232,6 +232,7 @@ def run_drift_cases(out_dir: str | Path, methods: list[str] | tuple[str, ...] | 
     out.mkdir(parents=True, exist_ok=True)
     rows = DriftRows()
     total, done = len(datasets) * len(methods), 0
+    log.info("bench: drift cases: %d dataset(s) x %d method(s) into %s", len(datasets), len(methods), out)
     for di, name in enumerate(datasets):
         rel, loader = DATASETS[name]
         if not (root / rel).exists():

@@ -20,6 +20,7 @@ def plot_bench(result: BenchResult, cache_dir: str | Path | None = None) -> list
     cache = Path(cache_dir) if cache_dir is not None else result.out_dir / "captures"
     written: list[Path] = []
     n = len(result.captures)
+    log.info("bench: plotting %d capture(s) into %s", n, result.out_dir / "plots")
     for i, spec in enumerate(result.captures, 1):
         ok = [r for r in result.records if r.capture == spec.name and r.ok and r.result_dir]
         if not ok:

@@ -39,6 +39,25 @@ def has_key(cfg: Any, key: str) -> bool:
     return True
 
 
+def _knows(solver: str, key: str) -> bool:
+    """Whether an unselected solver's config has ``key`` (a plug-in that fails to load: no)."""
+    from ..solvers import get_solver
+
+    try:
+        return has_key(get_solver(solver).default_config(), key)
+    except Exception:
+        return False
+
+
+def _top_keys(defaults: dict) -> str:
+    """``hps, hops: a, b; graph: c, d`` (solvers with the same config type grouped)."""
+    groups: dict[tuple, list[str]] = {}
+    for s, cfg in defaults.items():
+        names = tuple(f.name for f in dataclasses.fields(cfg)) if dataclasses.is_dataclass(cfg) else ()
+        groups.setdefault(names, []).append(s)
+    return "; ".join(f"{', '.join(ss)}: {', '.join(names) or '(none)'}" for names, ss in groups.items())
+
+
 def _split(pair: str) -> tuple[str, str]:
     if not isinstance(pair, str) or "=" not in pair:
         raise ConfigError(f"--set expects KEY=VALUE, got {pair!r}")
@@ -76,12 +95,12 @@ def route_sets(solvers: Iterable[str], sets: Iterable[str]) -> dict[str, tuple[s
             continue
         fits = [s for s in solvers if has_key(defaults[s], key)]
         if not fits:
-            others = [s for s in known if s not in defaults and has_key(get_solver(s).default_config(), key)]
-            hint = (f"only {', '.join(others)} know it, and they are not in --solvers" if others
-                    else "prefix it with a solver name to aim it at one solver, e.g. "
-                         f"{solvers[0]}.{key}={value}")
-            raise ConfigError(f"--set {pair}: no selected solver ({', '.join(solvers)}) has the config key "
-                              f"'{key}'; {hint}")
+            others = [s for s in known if s not in defaults and _knows(s, key)]
+            if others:
+                raise ConfigError(f"--set {pair}: no selected solver ({', '.join(solvers)}) has the config key "
+                                  f"'{key}'; only {', '.join(others)} know it, and they are not in --solvers")
+            raise ConfigError(f"--set {pair}: no solver has the config key '{key}' (top-level keys: "
+                              f"{_top_keys(defaults)})")
         for s in solvers:
             if s in fits:
                 routed[s].append(f"{key}={value}")

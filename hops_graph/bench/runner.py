@@ -362,9 +362,10 @@ def check_solvers(solvers: Iterable[str], what: str = "--solvers") -> tuple[str,
 
 
 def _inputs(out: Path, *folders) -> list[Path]:
-    """The input folders that ``out`` must not be nor contain (its own ``captures/`` cache excluded)."""
+    """The existing input folders that ``out`` must not be nor contain (its own ``captures/``
+    cache excluded; a cache folder still to be made holds nothing to lose)."""
     own = (out / "captures").resolve()
-    return [Path(f) for f in folders if f is not None and Path(f).resolve() != own]
+    return [Path(f) for f in folders if f is not None and Path(f).exists() and Path(f).resolve() != own]
 
 
 def _bvh_input(suite_name: str, bvh_dir) -> Path | None:
