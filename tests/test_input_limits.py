@@ -286,6 +286,8 @@ def test_simulate_limits(tmp_path, capsys):
     from hops_graph.sim.api import _check_scenario
 
     assert _check_scenario(None, None) == "drag-chair" and _check_scenario(None, "tum:x") == "drag-chair"
+    with pytest.raises(ConfigError, match="--truth drives its own cart-pushing scenario; --scenario push-table"):
+        simulate_to_folder(tmp_path / "s", "push-table", 0, head_truth="tum:x")
     one = tmp_path / "one.txt"
     one.write_text("1311868163.8697 0 0 0 0 0 0 1\n")
     with pytest.raises(CaptureError, match=r"one\.txt: holds 1 pose over 0 s; --truth needs a trajectory of at least"):
@@ -369,7 +371,7 @@ def test_random_bytes_as_aria_csvs(tmp_path, capsys):
     (mps / "closed_loop_trajectory.csv").write_bytes(rng.bytes(4000))
     body = _bvh(tmp_path / "body.bvh")
     rc, err = _cli(capsys, "import", "aria", str(mps), "--body", str(body), "--out", str(tmp_path / "cap"))
-    _one_error_line(rc, err, "closed_loop_trajectory.csv: is not UTF-8 text")
+    _one_error_line(rc, err, "closed_loop_trajectory.csv: is not UTF-8 text, so not an Aria trajectory CSV")
     (mps / "closed_loop_trajectory.csv").unlink()
     (mps / "global_points.csv.gz").write_bytes(rng.bytes(4000))
     rc, err = _cli(capsys, "import", "aria", str(mps), "--body", str(body), "--out", str(tmp_path / "cap"))

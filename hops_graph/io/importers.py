@@ -198,6 +198,11 @@ def _show(value: Any, width: int = 40) -> str:
     return text if len(text) <= width else text[:width - 3] + "..."
 
 
+def _a(what: str) -> str:
+    """``what`` with its indefinite article."""
+    return f"{'an' if what[:1].lower() in 'aeiou' else 'a'} {what}"
+
+
 def _describe(e: BaseException) -> str:
     """``message`` of an unexpected exception on one line, at most 160 characters."""
     msg = " ".join(str(e).split()) or type(e).__name__
@@ -222,9 +227,9 @@ def _robust(what: str) -> Callable:
             except HopsError:
                 raise
             except MemoryError:
-                raise CaptureError(path, f"is too large to read as {what} in memory") from None
+                raise CaptureError(path, f"is too large to read as {_a(what)} in memory") from None
             except RecursionError:
-                raise CaptureError(path, f"is nested too deeply to read as {what}") from None
+                raise CaptureError(path, f"is nested too deeply to read as {_a(what)}") from None
             except _PARSE_ERRORS as e:
                 log.debug("%s: %s", path, e, exc_info=True)
                 raise CaptureError(path, f"is not a readable {what}: {_describe(e)}") from None
@@ -690,9 +695,9 @@ def _open_text(path: Path):
 
 def _text_error(path: Path, e: BaseException, what: str) -> NoReturn:
     if isinstance(e, UnicodeDecodeError):
-        _fail(path, f"is not UTF-8 text: not a {what}")
+        _fail(path, f"is not UTF-8 text, so not {_a(what)}")
     if isinstance(e, (gzip.BadGzipFile, zlib.error, EOFError)):
-        _fail(path, f"is not a readable gzip file ({_describe(e)}): not a {what}")
+        _fail(path, f"is not a readable gzip file ({_describe(e)}), so not {_a(what)}")
     if isinstance(e, OSError):
         _fail(path, f"cannot be read: {e.strerror or _describe(e)}")
     _fail(path, f"is not a readable {what}: {_describe(e)}")

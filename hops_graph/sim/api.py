@@ -58,9 +58,10 @@ def check_seed(seed) -> int:
 
 def _check_scenario(scenario: str | None, head_truth: str | None) -> str:
     """The scenario to build: None means :data:`DEFAULT_SCENARIO`; with a ``head_truth`` no
-    scenario may be given (the recorded head drives its own cart-pushing interaction)."""
+    other scenario may be given (the recorded head drives its own cart-pushing interaction; the
+    default's name is taken as "not given", for callers that always pass one)."""
     if head_truth is not None:
-        if scenario is not None:
+        if scenario is not None and scenario != DEFAULT_SCENARIO:
             raise ConfigError(f"--truth drives its own cart-pushing scenario; --scenario {scenario} cannot be "
                               "combined with it (leave --scenario out)")
         return DEFAULT_SCENARIO

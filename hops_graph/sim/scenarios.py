@@ -99,10 +99,10 @@ class ScenarioConfig:
         need(10.0 <= self.rate_hz <= 1000.0, f"rate_hz must lie in [10, 1000] Hz, got {self.rate_hz!r}")
         need(30.0 <= self.long_walk_duration_s <= MAX_SIM_DURATION_S,
              f"long_walk_duration_s must lie in [30, {MAX_SIM_DURATION_S:g}] s (hops_graph.limits.MAX_SIM_DURATION_S), "
-             f"got {self.long_walk_duration_s!r}")
+             f"got {self.long_walk_duration_s:g}")
         for k in ("stand_start_s", "stand_end_s", "look_back_s"):
             need(0.0 <= getattr(self, k) <= MAX_SIM_DURATION_S,
-                 f"{k} must lie in [0, {MAX_SIM_DURATION_S:g}] s, got {getattr(self, k)!r}")
+                 f"{k} must lie in [0, {MAX_SIM_DURATION_S:g}] s, got {getattr(self, k):g}")
         need(0.1 <= self.drag_speed_mps <= 1.0, f"drag_speed_mps must lie in [0.1, 1.0] m/s, got {self.drag_speed_mps!r}")
         need(5.0 <= self.door_speed_dps <= 120.0, f"door_speed_dps must lie in [5, 120] deg/s, got {self.door_speed_dps!r}")
         a, b = self.chair_turn_deg
