@@ -757,7 +757,7 @@ def _parse_meta(path: Path) -> Meta:
         name = check_name(d["name"], path, key="name", what="sequence name")
     else:
         name = check_name(path.parent.name, path, key="name",
-                          what="sequence name (the folder's name, as meta.json has no 'name')")
+                          what="sequence name (the folder's name, as meta.json has no 'name' to use instead)")
     roles = _require(d, "body_roles", path)
     if not isinstance(roles, dict):
         _fail(path, "must map role names to joint names", key="body_roles")
@@ -853,6 +853,8 @@ def _check_ply_header(path: Path, size: int) -> None:
     except OSError as e:
         _fail(path, f"cannot be read: {e.strerror or e}")
     if not head.startswith(b"ply"):
+        if path.suffix.lower() == ".ply":
+            _fail(path, "is not a PLY file (it does not start with 'ply')")
         return
     end = head.find(b"end_header")
     if end < 0:

@@ -321,6 +321,8 @@ def stream(p: Problem, factors, cfg: GraphConfig,
     t_span = max(float(p.kt[-1] - p.kt[0]), 1e-9)
     next_report = 0.1
     t_wall = time.perf_counter()
+    log.info("graph-window: streaming %d keyframes over %.1f s, a window of %g s updated every %g s", K, t_span,
+             wc.lag_s, wc.update_s)
 
     def objects_ready(final_only: bool = True):
         for name, keys in p.object_keys.items():
@@ -392,6 +394,8 @@ def stream(p: Problem, factors, cfg: GraphConfig,
                     nxt += 1
                 yield from objects_ready()
     guarded(f"final window solve (t={float(p.kt[-1]):.2f} s)", sm.flush)
+    log.info("graph-window: 100%% (t=%.1f s of %.1f s), %d updates, %d LM iterations, %.1f s", t_span, t_span,
+             len(sm.update_times), sm.iterations, time.perf_counter() - t_wall)
     for k in np.flatnonzero(~emitted):
         yield emit(int(k))
     yield from objects_ready(final_only=False)

@@ -11,6 +11,7 @@ import subprocess
 import sys
 import textwrap
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -419,3 +420,193 @@ def test_random_bytes_and_truncations_give_capture_errors(tiny_capture, file):
             assert "\n" not in str(e)
     path.write_bytes(good)
     read_capture(tiny_capture)
+
+
+# ----------------------------------------------------------------------------- 8. solver failures
+INDETERMINATE = ("\nIndeterminate linear system detected while working near variable\n7133701809754865669 "
+                 "(Symbol: {sym}).\n\nThrown when a linear system is ill-posed.")
+
+
+def _no_contacts(folder: Path) -> Path:
+    (folder / "contacts.json").write_text('{"intervals": []}')
+    return folder
+
+
+def _drop_factors_on(monkeypatch, key: int) -> None:
+    import hops_graph.graph as g
+
+    real = g.whole_graph
+    monkeypatch.setattr(g, "whole_graph",
+                        lambda factors: real([f for f in factors if key not in [int(k) for k in f.factor.keys()]]))
+
+
+def test_gtsam_indeterminate_system_becomes_a_solver_error(tiny_capture, monkeypatch, capsys, tmp_path):
+    """A real GTSAM failure: the root pose at keyframe 3 without any factor, LM without damping."""
+    from hops_graph.errors import SolverError
+    from hops_graph.graph import solve_graph
+    from hops_graph.graph_config import GraphConfig
+    from hops_graph.graph_problem import symbol
+    from hops_graph.lm import LMConfig
+
+    _no_contacts(tiny_capture)
+    _drop_factors_on(monkeypatch, symbol("r", 3))
+    cfg = GraphConfig(lm=LMConfig(lambda_initial=0.0))
+    with pytest.raises(SolverError) as info:
+        solve_graph(read_capture(tiny_capture), cfg)
+    msg = str(info.value)
+    assert msg.startswith("graph: the warm start (huber stage) failed: the linear system is indeterminate at the "
+                          "root pose at keyframe 3 (t=0.30 s)"), msg
+    assert "check the contact intervals (contacts.json) and the camera coverage near t=0.30 s" in msg
+    assert "\n" not in msg
+    err = cli_exit_2(["run", str(tiny_capture), "--solver", "graph", "--set", "lm.lambda_initial=0",
+                      "--out", str(tmp_path / "r")], capsys)
+    assert "indeterminate" in err and not (tmp_path / "r").exists()
+
+
+def test_gtsam_failure_in_a_window_update(tiny_capture, monkeypatch):
+    import hops_graph.graph_window as gw
+    from hops_graph.errors import SolverError
+    from hops_graph.graph_config import GraphConfig
+
+    _no_contacts(tiny_capture)
+
+    def broken(graph, values, config=None, label=None):
+        raise RuntimeError(INDETERMINATE.format(sym="d0"))
+
+    monkeypatch.setattr(gw, "levenberg_marquardt", broken)
+    cfg = GraphConfig()
+    cfg = replace(cfg, window=replace(cfg.window, update_s=0.25))
+    with pytest.raises(SolverError) as info:
+        gw.solve_window(read_capture(tiny_capture), cfg)
+    msg = str(info.value)
+    assert msg.startswith("graph-window: the window update at t="), msg
+    assert "hand offset 0" in msg and "contacts.json" in msg and "\n" not in msg
+
+
+def test_other_gtsam_errors_name_the_stage(tiny_capture, monkeypatch):
+    import hops_graph.graph as g
+    from hops_graph.errors import SolverError
+    from hops_graph.graph_config import GraphConfig
+
+    _no_contacts(tiny_capture)
+
+    def broken(graph, values, config=None, label=None):
+        raise RuntimeError("Attempting to retrieve value with key \"W0\", which does not exist")
+
+    monkeypatch.setattr(g, "levenberg_marquardt", broken)
+    with pytest.raises(SolverError, match=r"^graph: the warm start \(huber stage\) failed: RuntimeError: "
+                                          r"Attempting to retrieve"):
+        g.solve_graph(read_capture(tiny_capture), GraphConfig())
+
+
+def test_linalg_error_in_the_reference_solver_names_the_step(tiny_capture, monkeypatch):
+    import hops_graph.hops as h
+    from hops_graph.errors import SolverError
+
+    def singular(*a, **k):
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    monkeypatch.setattr(h, "register", singular)
+    with pytest.raises(SolverError, match=r"^hps: the registration step failed: Singular matrix"):
+        h.solve_reference(read_capture(tiny_capture), h.HopsConfig(), "hps")
+
+
+def test_graph_refuses_a_hand_without_an_arm_before_solving(tiny_capture):
+    """The tiny skeleton's wrists hang off the pelvis: no shoulder-elbow chain for the IK."""
+    from hops_graph.errors import SolverError
+    from hops_graph.graph import solve_graph
+    from hops_graph.graph_config import GraphConfig
+
+    with pytest.raises(SolverError, match="the left hand joint 'left_wrist' has no arm of two bones"):
+        solve_graph(read_capture(tiny_capture), GraphConfig())
+
+
+# ----------------------------------------------------------------------------- 9. no camera.npz
+@pytest.mark.parametrize("solver", ["graph", "hps"])
+def test_run_without_camera_npz_says_so(tiny_capture, capsys, tmp_path, solver):
+    (tiny_capture / "camera.npz").unlink()
+    err = cli_exit_2(["run", str(tiny_capture), "--solver", solver, "--out", str(tmp_path / "r")], capsys)
+    assert "the capture has no camera.npz (IMU data imported alone); solving needs head-camera localizations" in err
+    assert "confidence" not in err
+
+
+def test_camera_without_gated_localization_keeps_its_message(tiny_capture):
+    from hops_graph.errors import SolverError
+    from hops_graph.hops import HopsConfig, solve_reference
+
+    cap = read_capture(tiny_capture)
+    cap.camera.confidence[:] = np.minimum(cap.camera.confidence, 0.3)
+    with pytest.raises(SolverError, match=r"camera.npz: no camera localization has confidence >= 0.5"):
+        solve_reference(cap, HopsConfig(), "hps")
+
+
+# ----------------------------------------------------------------------------- 11. progress
+def test_graph_logs_stages_and_lm_iterations_at_info(tiny_capture, caplog):
+    from hops_graph.graph import solve_graph
+    from hops_graph.graph_config import GraphConfig
+
+    _no_contacts(tiny_capture)
+    with caplog.at_level("INFO", logger="hops_graph"):
+        solve_graph(read_capture(tiny_capture), GraphConfig())
+    info = [r.getMessage() for r in caplog.records if r.levelname == "INFO"]
+    for stage in ("registration", "graph building", "warm start (huber stage)", "cauchy stage"):
+        assert f"graph: {stage} ..." in info
+        assert any(m.startswith(f"graph: {stage} done in ") for m in info), stage
+    lm = [m for m in info if "LM iteration" in m]
+    assert lm and lm[0].startswith("graph huber: LM iteration 1: error ") and ", lambda " in lm[0]
+    assert all(len(m) < 100 for m in lm)
+
+
+def test_window_logs_progress_at_info(tiny_capture, caplog):
+    from hops_graph.graph_config import GraphConfig
+    from hops_graph.graph_window import solve_window
+
+    _no_contacts(tiny_capture)
+    cfg = GraphConfig()
+    cfg = replace(cfg, window=replace(cfg.window, update_s=0.1))
+    with caplog.at_level("INFO", logger="hops_graph"):
+        solve_window(read_capture(tiny_capture), cfg)
+    info = [r.getMessage() for r in caplog.records if r.levelname == "INFO"]
+    assert any(m.startswith("graph-window: streaming 21 keyframes over 2.0 s") for m in info), info
+    progress = [m for m in info if m.startswith("graph-window: ") and "% (t=" in m]
+    assert 3 <= len(progress) <= 11 and progress[-1].startswith("graph-window: 100% (t=2.0 s of 2.0 s)"), progress
+
+
+def test_reference_logs_one_line_per_step(tiny_capture, caplog):
+    from hops_graph.hops import HopsConfig, solve_reference
+
+    with caplog.at_level("INFO", logger="hops_graph"):
+        solve_reference(read_capture(tiny_capture), HopsConfig(), "hps")
+    info = [r.getMessage() for r in caplog.records if r.levelname == "INFO"]
+    for step in ("registration", "head path bending (F_tr)", "object anchors"):
+        assert f"hps: {step} ..." in info
+        assert any(m.startswith(f"hps: {step} done in ") for m in info), step
+
+
+# ----------------------------------------------------------------------------- 12. F_tr cap
+def test_ftr_cap_is_reported_once_per_solve(tiny_capture, caplog):
+    from hops_graph.hops import HopsConfig, solve_reference
+
+    cfg = HopsConfig()
+    cfg = replace(cfg, head_tape=replace(cfg.head_tape, iterations=2))
+    with caplog.at_level("DEBUG", logger="hops_graph"):
+        res = solve_reference(read_capture(tiny_capture), cfg, "hps")
+    assert not [r for r in caplog.records if r.levelname == "WARNING" and "F_tr converged mode" in r.getMessage()]
+    lines = [r.getMessage() for r in caplog.records if "F_tr calls" in r.getMessage()]
+    assert len(lines) == 1, lines
+    assert lines[0].startswith("hps: 1 of 1 F_tr calls (head_tape) stopped at their cap of 2 steps")
+    assert "their last step still moved the path by at most" in lines[0] and "--set head_tape.iterations=N" in lines[0]
+    assert res.stats["ftr_capped"] == 1 and res.stats["ftr_capped_last_step_m"] > 0
+
+
+def test_ftr_result_reports_its_last_step():
+    from hops_graph.bending import bend_trajectory_result
+
+    t = np.linspace(0, 10, 200)
+    P = np.column_stack([t, np.zeros_like(t)])
+    C = np.full_like(P, np.nan)
+    C[::20] = P[::20] + [0.0, 0.3]
+    capped = bend_trajectory_result(P, C, "converged", lam=3.0, iterations=3)
+    assert not capped.converged and capped.last_step_m > 0
+    full = bend_trajectory_result(P, C, "converged", lam=3.0, iterations=5000)
+    assert full.converged and full.last_step_m < capped.last_step_m
