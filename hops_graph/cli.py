@@ -45,14 +45,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         raise ConfigError("--truth and --motion drive the body in two ways; give one of them")
     inputs = [x for x in (args.motion, args.config, (args.truth or "").partition(":")[2]) if x]
     claim_output(args.out, "capture", force=args.force, inputs=inputs)
-    if args.truth and args.scenario:
-        from .errors import ConfigError
-
-        raise ConfigError(f"--scenario {args.scenario} with --truth: a real-motion capture drives its own "
-                          "cart-pushing walk along the recorded path; drop --scenario or --truth")
-    from .sim import DEFAULT_SCENARIO
-
-    res = simulate_to_folder(args.out, args.scenario or DEFAULT_SCENARIO, args.seed, cfg, motion_bvh=args.motion,
+    res = simulate_to_folder(args.out, args.scenario, args.seed, cfg, motion_bvh=args.motion,
                              overwrite=args.force, head_truth=args.truth)
     if not args.quiet:
         print(format_summary(summarize_capture(read_capture(args.out))))
@@ -174,6 +167,8 @@ def _cmd_import(args: argparse.Namespace) -> int:
         print(f"{stream:10s} {what}")
     for line in rep.missing:
         print(f"missing    {line}")
+    for line in getattr(rep, "warnings", ()):
+        print(f"warning    {line}")
     print(f"wrote {rep.path}")
     return 0
 
@@ -303,15 +298,21 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("kind", help="hps, ireplica, aria, tum, bvh or amass")
     s.add_argument("sources", nargs="+", help="source files or folders")
     s.add_argument("--out", required=True, help="capture folder to write")
-    s.add_argument("--body", default=None, help="body motion file (bvh or amass npz) for kinds without one")
+    s.add_argument("--body", default=None,
+                   help="body motion file for kinds without one (.bvh, AMASS .npz, HPS .pkl, iReplica .json)")
     s.add_argument("--rate-hz", dest="rate_hz", type=float, default=None, help="body rate of the source, Hz")
     s.add_argument("--camera-rate-hz", dest="camera_rate_hz", type=float, default=None,
                    help="camera localization rate of the source, Hz")
     s.add_argument("--up", default=None, choices=("y", "z"), help="the source's up axis")
-    s.add_argument("--model", default=None, help="object model file (mesh or points) for object sources")
+    s.add_argument("--model", default=None,
+                   help="object model file (mesh or points), one for every object; several: --opt model.NAME=FILE")
     s.add_argument("--name", default=None, help="capture name (default: the output folder's name)")
     s.add_argument("--opt", action="append", default=[], metavar="KEY=VALUE",
-                   help="any other importer option (see hops_graph.io.importers), repeatable")
+                   help="any other importer option, repeatable: scale=METRES_PER_UNIT, height_m=M, scene_up=y|z, "
+                        "max_dist_std_m=M, camera_time_offset_s=S, align_clocks=false (keep the sources' raw "
+                        "times; by default tum and aria camera clocks are shifted to start with the body), "
+                        "role.ROLE=JOINT, model.NAME=FILE, object_name=NAME, motion=static|floor|hinge "
+                        "(which apply depends on KIND; see hops_graph.io.importers)")
     s.add_argument("--force", action="store_true",
                    help="replace --out if it is a capture folder written before (never any other folder)")
     s.set_defaults(func=_cmd_import)

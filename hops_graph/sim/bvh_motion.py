@@ -319,6 +319,11 @@ def build_bvh_truth(path: str | Path, scenario: str, seed: int, cfg) -> Truth:
             rv, root, t_src = rv[1:], root[1:], t_src[1:]
     if t_src[-1] - t_src[0] < 2.0:
         raise ConfigError(f"{path}: the clip is {t_src[-1] - t_src[0]:.2f} s long; at least 2 s are needed")
+    from ..limits import MAX_SIM_DURATION_S
+
+    if t_src[-1] - t_src[0] > MAX_SIM_DURATION_S:
+        raise ConfigError(f"{path}: the clip is {t_src[-1] - t_src[0]:.0f} s long; the simulator takes at most "
+                          f"{MAX_SIM_DURATION_S:g} s (hops_graph.limits.MAX_SIM_DURATION_S)")
     t, rv, root = resample_clip(t_src, rv, root, rate, warp_times(float(t_src[-1] - t_src[0]), rate))
     n = len(t)
     parents, offsets, names = body.parents, body.offsets, body.joint_names
