@@ -489,7 +489,8 @@ def _check_array(data: dict, key: str, file: Path, shape: tuple, kind: str = "f"
     """
     a = _require(data, key, file)
     if kind == "f" and a.dtype.kind not in "fiu":
-        _fail(file, f"must be a float array, got dtype {a.dtype}", key=key)
+        why = " (complex values are refused: store the real part)" if a.dtype.kind == "c" else ""
+        _fail(file, f"must be a float array, got dtype {a.dtype}{why}", key=key)
     if kind == "i" and a.dtype.kind not in "iu":
         _fail(file, f"must be an integer array, got dtype {a.dtype}", key=key)
     if kind == "U" and a.dtype.kind not in "US":
