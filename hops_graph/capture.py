@@ -16,7 +16,6 @@ import re
 import shutil
 import stat
 import unicodedata
-import uuid
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -1182,31 +1181,31 @@ def _check_folder_name(name: str, what: str) -> None:
 
 
 def write_capture(cap: Capture, path: str | Path, overwrite: bool = False,
-                  gt_points: dict[int, np.ndarray] | None = None, validate: bool = True) -> Path:
-    """Write ``cap`` as a capture folder at ``path``, atomically (temporary folder, then rename).
+                  gt_points: dict[int, np.ndarray] | None = None, validate: bool = True,
+                  inputs=()) -> Path:
+    """Write ``cap`` as a capture folder at ``path``, atomically (staging folder, then swap).
 
     ``gt_points`` optionally maps body-frame indices to ground-truth point clouds (P,3) that are
     written to ``gt/points/frame_<index>.npy``. With ``validate`` (the default) the written
     folder is read back with :func:`read_capture` before it is moved into place, so a capture
     that breaks the format raises :class:`CaptureError` (naming the file as it would be under
-    ``path``) and nothing is left behind. An existing ``path`` is only replaced with
-    ``overwrite=True``, and then only once the new folder is complete.
+    ``path``) and nothing is left behind. An existing non-empty ``path`` is replaced only with
+    ``overwrite`` and only when it is a capture folder of ours; never the capture's own source
+    (``cap.path``), one of ``inputs``, or a folder holding them
+    (:func:`hops_graph.outputs.claim_output`, which raises
+    :class:`~hops_graph.outputs.OutputError`).
     """
-    dest = Path(path)
-    if dest.exists() and not overwrite:
-        raise CaptureError(dest, "already exists (pass overwrite=True, or --force on the CLI)")
+    from .outputs import claim_output, staged_dir
+
+    ins = [*inputs, *([cap.path] if getattr(cap, "path", None) else [])]
+    dest = claim_output(path, "capture", force=overwrite, inputs=ins)
     for name, obj in cap.objects.items():
         _check_folder_name(name, "objects/")
         mf = Path(obj.model_file)
         if not obj.model_file or mf.is_absolute() or ".." in mf.parts:
             raise CaptureError(f"objects/{name}/object.json", f"must be a file inside objects/{name}/, "
-                                                              f"got {obj.model_file!r}", key="model")
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tag = uuid.uuid4().hex[:8]
-    tmp = dest.parent / f".{dest.name}.writing-{tag}"
-    old = dest.parent / f".{dest.name}.replaced-{tag}"
-    tmp.mkdir()  # plain mkdir: the folder gets the user's usual permissions (mkdtemp's are 0700)
-    try:
+                                                              f"got '{obj.model_file}'", key="model")
+    with staged_dir(dest) as tmp:
         _write_tree(cap, tmp, gt_points)
         if validate:
             try:
@@ -1214,22 +1213,6 @@ def write_capture(cap: Capture, path: str | Path, overwrite: bool = False,
             except CaptureError as e:
                 raise CaptureError(str(e.file).replace(str(tmp), str(dest)), e.detail,
                                    key=e.key, frame=e.frame) from None
-        if dest.exists() or dest.is_symlink():
-            os.replace(dest, old)
-            try:
-                os.replace(tmp, dest)
-            except BaseException:
-                os.replace(old, dest)
-                raise
-            if old.is_dir() and not old.is_symlink():
-                shutil.rmtree(old, ignore_errors=True)
-            else:
-                old.unlink(missing_ok=True)
-        else:
-            os.replace(tmp, dest)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     cap.path = dest
     log.debug("wrote capture %s", dest)
     return dest

@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hops_graph.outputs import OutputError
+
 from conftest import (BODY_FRAMES, CAMERA_NAN_FRAMES, GT_POINT_FRAMES, OBJECT_NAME,
                       make_tiny_capture, make_tiny_gt_points)
 from hops_graph.capture import (CONFIDENCE_GATE, Hinge, ObjectModel, read_capture, write_capture)
@@ -175,7 +177,7 @@ def test_writer_refuses_to_overwrite_without_flag(tmp_path):
     before = (out / "meta.json").read_text()
     renamed = make_tiny_capture()
     renamed.meta.name = "renamed"
-    with pytest.raises(CaptureError, match="already exists"):
+    with pytest.raises(OutputError, match="pass --force"):
         write_capture(renamed, out)
     assert (out / "meta.json").read_text() == before
     write_capture(renamed, out, overwrite=True)

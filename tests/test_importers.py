@@ -16,7 +16,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from hops_graph.capture import read_capture
-from hops_graph.errors import CaptureError, ConfigError
+from hops_graph.errors import CaptureError, ConfigError, HopsError
 from hops_graph.io import importers as imp
 from hops_graph.io.safe_pickle import load_pickle
 from hops_graph.skeleton import SMPL_JOINT_NAMES, default_skeleton
@@ -260,7 +260,7 @@ def test_import_hps_without_camera_writes_no_camera_npz(tmp_path):
     assert any("scene.ply" in m for m in rep.missing)
     cap = read_capture(rep.path)
     assert len(cap.camera.t) == 0 and cap.scene_points is None
-    with pytest.raises(CaptureError, match="already exists"):
+    with pytest.raises(HopsError, match="pass --force"):
         imp.import_capture("hps", [pk], tmp_path / "cap")
     imp.import_capture("hps", [pk], tmp_path / "cap", overwrite=True, rate_hz=60.0)
     np.testing.assert_allclose(read_capture(tmp_path / "cap").body.t[1], 1 / 60)
