@@ -19,9 +19,9 @@ run (``tools/fuzz_readers.py``). Not a test module itself (no ``test_`` prefix).
 
 Outcome statuses: ``ok`` (a valid object), ``hops`` (a HopsError, one line) are fine; ``invalid``
 (an object that breaks the reader's contract), ``bad-message`` (a HopsError message of several
-lines or with a raw repr such as ``np.float64(``), ``exception`` (any other exception),
+lines, longer than 1000 characters or with a raw repr such as ``np.float64(``), ``exception`` (any other exception),
 ``memory`` (MemoryError under the memory limit), ``timeout`` and ``crash`` (the worker died)
-are findings.
+are findings; ``skipped`` means the damage could not be made on this file system.
 """
 from __future__ import annotations
 
@@ -339,6 +339,13 @@ def seed_files(target: Target) -> Files:
     return dict(_SEED_CACHE[target.seed])
 
 
+def cli_call(name: str) -> str | None:
+    """The CLI variant of a target's call (``validate`` for capture files, ``import`` for the
+    end-to-end imports), or None when the reader has no command of its own."""
+    call = TARGETS[name].call
+    return {"capture": "cli-validate", "import": "cli-import"}.get(call)
+
+
 def select_targets(spec: str | None) -> list[str]:
     """Target names for a comma list of names or prefixes (``capture`` is every capture file)."""
     if not spec:
@@ -410,7 +417,9 @@ if st is not None:
         paths = list(_paths(obj))
         p = draw(st.sampled_from(paths))
         op = draw(st.sampled_from(["replace", "replace", "replace", "delete", "deep", "huge", "grow",
-                                   "wrap", "dup-key"]))
+                                   "wrap", "dup-key", "key"]))
+        if op == "key" and not (p and isinstance(p[-1], str)):
+            op = "replace"
         if op == "delete" and not p:
             op = "replace"
         import copy
@@ -456,6 +465,11 @@ if st is not None:
             v = old * n if isinstance(old, list) else [old] * n
             put(v)
             how = f"{_fmt_path(p)} repeated x{n}"
+        elif op == "key":  # rename a key (HPS camera keys are frame indices)
+            k = draw(st.one_of(weird_text, st.sampled_from(["-0", "\u0663", "1_0", " 7 ", "+3", "0x1", "99999999999999999999",
+                                                            "1e3", "-1", "3.0", p[-1] + " ", p[-1].upper()])))
+            parent[k] = parent.pop(p[-1])
+            how = f"key {_fmt_path(p)} renamed {k!r}"
         elif op == "wrap":
             put([old])
             how = f"{_fmt_path(p)} wrapped in a list"
@@ -1161,12 +1175,57 @@ def check_result(call: str, r: Any) -> list[str]:
         from hops_graph.capture import read_capture
 
         return _check_capture(read_capture(r.path))
+    if call in ("cli-validate", "cli-import"):
+        p = []
+        if r.rc not in (0, 2):
+            p.append(f"exit code {r.rc}: {r.stderr.strip()[:300]}")
+        if "Traceback" in r.stderr:
+            p.append("a traceback on stderr")
+        if r.rc == 2:
+            why = message_problem(r.stderr)
+            if why:
+                p.append(f"stderr: {why}: {r.stderr.strip()[:300]!r}")
+        return p
     if call in ("config", "selftest-alloc"):
         return []
     return [f"unknown call {call}"]
 
 
+@dataclass
+class CliResult:
+    rc: int
+    stderr: str
+
+
+def _cli(argv: list[str]) -> CliResult:
+    """``hops_graph.cli.main(argv)``; an internal error (exit 3) is re-raised with its traceback."""
+    from contextlib import redirect_stderr, redirect_stdout
+
+    from hops_graph import cli
+
+    err = io.StringIO()
+    with redirect_stdout(io.StringIO()), redirect_stderr(err):
+        rc = cli.main(argv)
+    if rc == 3:  # run the command again without the CLI's safety net, to get the traceback
+        args = cli.build_parser().parse_args(argv)
+        with redirect_stdout(io.StringIO()), redirect_stderr(io.StringIO()):
+            args.func(args)
+    return CliResult(int(rc), err.getvalue())
+
+
+#: CLI flags of the import options used by IMPORTS.
+_CLI_FLAGS = {"body": "--body", "model": "--model"}
+
+
 def _call(call: str, root: Path, entry: str):
+    if call == "cli-validate":
+        return _cli(["validate", str(root)])
+    if call == "cli-import":
+        kind, sources, options = IMPORTS[entry]
+        argv = ["import", kind, *[str(root / s) for s in sources], "--out", str(root.parent / "imported")]
+        for k, v in options.items():
+            argv += [_CLI_FLAGS[k], str(root / v)]
+        return _cli(argv)
     if call == "capture":
         from hops_graph.capture import read_capture
 
@@ -1200,7 +1259,26 @@ def _call(call: str, root: Path, entry: str):
     raise ValueError(call)
 
 
+#: Longest acceptable HopsError message (one line on a terminal; input paths are short here).
+MAX_MESSAGE_CHARS = 1000
 RAW_REPRS = ("np.float64(", "np.int64(", "np.float32(", "np.str_(", "np.True_", "np.False_", "array(")
+
+
+def message_problem(text: str, shown: str | None = None) -> str | None:
+    """Why a one-line error message is not one clean line (None if it is): several lines, raw
+    control characters (a file name's escape sequences reach the terminal), a raw repr, too long."""
+    body = text.strip()
+    if "\n" in body or "\r" in body:
+        return "several lines"
+    ctrl = sorted({c for c in body if ord(c) < 32 or 127 <= ord(c) < 160})
+    if ctrl:
+        return "raw control character(s) " + ", ".join(f"U+{ord(c):04X}" for c in ctrl[:3])
+    bad = [r for r in RAW_REPRS if r in body]
+    if bad:
+        return f"raw repr {bad[0]}"
+    if len(shown if shown is not None else body) > MAX_MESSAGE_CHARS:
+        return f"{len(shown if shown is not None else body)} characters long"
+    return None
 
 
 def run_one(call: str, files: Files, entry: str, workdir: Path) -> Outcome:
@@ -1230,6 +1308,8 @@ def run_one(call: str, files: Files, entry: str, workdir: Path) -> Outcome:
         if probs:
             return Outcome("invalid", "", "; ".join(probs[:3]), seconds=dt,
                            detail=f"{len(probs)} problem(s)")
+        if isinstance(r, CliResult) and r.rc == 2:  # the CLI refused the input in one clean line
+            return Outcome("hops", "exit 2", r.stderr.strip()[:2000], seconds=dt)
         return Outcome("ok", seconds=dt)
     except BaseException as e:  # noqa: BLE001 - that is the point
         dt = time.perf_counter() - t0
@@ -1243,10 +1323,9 @@ def run_one(call: str, files: Files, entry: str, workdir: Path) -> Outcome:
         msg = str(e).replace(str(root), "<in>")
         if isinstance(e, HopsError):
             text = str(e)
-            bad = [r for r in RAW_REPRS if r in text]
-            if "\n" in text.strip() or bad:
-                return Outcome("bad-message", type(e).__name__, msg[:2000], where, seconds=dt,
-                               detail=("several lines" if "\n" in text.strip() else f"raw repr {bad[0]}"))
+            why = message_problem(text, msg)
+            if why:
+                return Outcome("bad-message", type(e).__name__, msg[:2000], where, seconds=dt, detail=why)
             return Outcome("hops", type(e).__name__, msg[:2000], where, seconds=dt)
         if isinstance(e, (KeyboardInterrupt, SystemExit)):
             raise

@@ -1,8 +1,10 @@
 """Property-based fuzzing of every reader (issue 10, "Done when": the fuzz test).
 
-For every reader (capture format v1, one target per file of the tiny capture; HPS motion pickle
-and camera JSON; iReplica anchor and motion JSON; Aria trajectory CSV and points CSV.gz; TUM;
-BVH; AMASS npz; the solver config file), hypothesis damages one file of a small valid input
+For every reader (capture format v1, one target per file of the tiny capture and one renaming
+its object folder; HPS motion pickle and camera JSON; iReplica anchor and motion JSON; Aria
+trajectory CSV and points CSV.gz; TUM; BVH; AMASS npz; the solver config file; and end-to-end
+``import_capture`` of each kind, whose written capture is read back and checked), hypothesis
+damages one file of a small valid input
 (``tests/fuzz_seeds.py``: random bytes, truncations, flipped bytes, special files, and changes of
 types, shapes, dtypes, nesting and values of its fields) and the reader must either return an
 object that keeps its contract (finite, consistent shapes, increasing times; for a capture also
@@ -24,7 +26,7 @@ from hypothesis import HealthCheck, Phase, Verbosity, given, settings
 
 import fuzz_seeds as F
 
-#: Examples per target in CI (23 targets).
+#: Examples per target in CI (30 targets; the whole file takes ~40 s on 2 idle cores).
 EXAMPLES = 25
 
 CI_SETTINGS = settings(
@@ -66,5 +68,19 @@ def test_reader_refuses_damage_cleanly(pool, name):
     def check(example):
         out = pool.run(example)
         assert out.fine, f"{example.target}: {example.how}\n{out.describe()}"
+
+    check()
+
+
+@pytest.mark.parametrize("name", ["capture:meta.json", "capture:body.npz", "capture:objects/box/", "import:tum"])
+def test_cli_refuses_damage_in_one_line(pool, name):
+    """The same through ``hops-graph validate`` / ``hops-graph import``: exit code 0 or 2, one
+    stderr line, no traceback (the summary printed by validate runs on every accepted capture)."""
+
+    @settings(CI_SETTINGS, max_examples=10)
+    @given(F.damaged(name))
+    def check(example):
+        out = pool.run(example, call=F.cli_call(name))
+        assert out.fine, f"{example.target} (CLI): {example.how}\n{out.describe()}"
 
     check()

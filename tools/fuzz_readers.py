@@ -74,7 +74,7 @@ def _save_input(example: F.Example, dest: Path) -> None:
 
 
 def fuzz_target(pool: F.ReaderPool, name: str, examples: int, seed: int, heavy: bool, groups: dict,
-                counts: dict, soft: dict, progress) -> None:
+                counts: dict, soft: dict, progress, via_cli: bool = False) -> None:
     from hypothesis import HealthCheck, Phase, Verbosity, given, settings
     from hypothesis import seed as hseed
 
@@ -87,7 +87,7 @@ def fuzz_target(pool: F.ReaderPool, name: str, examples: int, seed: int, heavy: 
               suppress_health_check=list(HealthCheck), verbosity=Verbosity.quiet, derandomize=False)
     @given(F.damaged(name, heavy=heavy))
     def run(example):
-        out = pool.run(example)
+        out = pool.run(example, call=F.cli_call(name) if via_cli else None)
         counts[name][out.status] = counts[name].get(out.status, 0) + 1
         if out.status == "hops" and damaged_file not in out.message:
             soft.setdefault(name, []).append((example.how, out.message))
@@ -118,17 +118,19 @@ def write_report(out: Path, args, groups: dict, counts: dict, soft: dict, second
         (d / "finding.txt").write_text(
             f"reader: {ex.target}\nseen in: {', '.join(g['targets'])} ({g['count']} examples)\n"
             f"damage: {ex.how}\n\n{o.describe()}\n\nreplay: python tools/fuzz_readers.py --replay {d}\n")
-        (d / "example.json").write_text(json.dumps({"target": ex.target, "how": ex.how}) + "\n")
+        (d / "example.json").write_text(json.dumps({"target": ex.target, "how": ex.how,
+                                                    "call": F.cli_call(ex.target) if args.cli else None}) + "\n")
         findings.append({"id": i, "reader": ex.target, "seen_in": g["targets"], "count": g["count"],
                          "status": o.status, "exception": o.exc_type, "message": o.message,
                          "last_frame": o.last_frame, "detail": o.detail, "damage": ex.how,
                          "input": str(d / "input"), "traceback": o.traceback})
-    summary = {"examples_per_reader": args.examples, "seed": args.seed, "timeout_s": args.timeout,
+    summary = {"examples_per_reader": args.examples, "seed": args.seed, "cli": args.cli, "timeout_s": args.timeout,
                "memory_mb": args.memory_mb, "heavy": args.heavy, "seconds": round(seconds, 1),
                "worker_restarts": restarts, "outcomes": counts, "findings": findings,
                "hops_errors_not_naming_the_damaged_file": {k: len(v) for k, v in soft.items()}}
     (out / MARKER).write_text(json.dumps(summary, indent=1) + "\n")
-    lines = [f"# Reader fuzz run: {args.examples} examples per reader, seed {args.seed}", "",
+    lines = [f"# Reader fuzz run: {args.examples} examples per reader, seed {args.seed}"
+             f"{', through the CLI' if args.cli else ''}", "",
              f"{seconds:.0f} s, limits {args.timeout:g} s and {args.memory_mb} MiB per example, "
              f"worker restarts {restarts}{', heavy bombs on' if args.heavy else ''}.", "",
              "| reader | " + " | ".join(STATUSES) + " |", "|---|" + "---:|" * len(STATUSES)]
@@ -159,12 +161,13 @@ def replay(folder: Path) -> int:
 
     meta = json.loads((folder / "example.json").read_text())
     t = F.TARGETS[meta["target"]]
+    call = meta.get("call") or t.call
     print(f"{meta['target']}: {meta['how']}")
     if (folder / "input" / "SPECIAL.txt").exists():
         print((folder / "input" / "SPECIAL.txt").read_text())
     try:
-        r = F._call(t.call, folder / "input", t.entry)
-        probs = F.check_result(t.call, r)
+        r = F._call(call, folder / "input", t.entry)
+        probs = F.check_result(call, r)
         print("returned", type(r).__name__, "; problems:", probs or "none")
         return 1 if probs else 0
     except Exception as e:
@@ -189,6 +192,10 @@ def main(argv=None) -> int:
     ap.add_argument("--memory-mb", type=int, default=1024,
                     help="MiB a reader may allocate (RLIMIT_AS above the worker's size; default 1024)")
     ap.add_argument("--heavy", action="store_true", help="also 68-256 MiB decompression bombs (slow)")
+    ap.add_argument("--cli", action="store_true",
+                    help="go through the CLI: 'hops-graph validate' for the capture readers, 'hops-graph "
+                         "import' for the imports (exit code 0 or 2, one stderr line, no traceback); "
+                         "readers without a command are left out")
     ap.add_argument("--replay", type=Path, default=None, help="run one saved finding in this process")
     args = ap.parse_args(argv)
     if args.replay is not None:
@@ -196,6 +203,10 @@ def main(argv=None) -> int:
     if args.examples < 1 or args.timeout <= 0 or args.memory_mb < 64:
         ap.error("--examples must be >= 1, --timeout > 0, --memory-mb >= 64")
     names = F.select_targets(args.readers)
+    if args.cli:
+        names = [n for n in names if F.cli_call(n)]
+        if not names:
+            raise SystemExit("--cli: none of the selected readers has a command (capture, import:*)")
     _prepare_out(args.out, args.force)
     groups: dict = {}
     counts: dict = {}
@@ -208,7 +219,8 @@ def main(argv=None) -> int:
     with F.ReaderPool(timeout_s=args.timeout, memory_budget=args.memory_mb * 1024**2) as pool:
         for name in names:
             t1 = time.monotonic()
-            fuzz_target(pool, name, args.examples, args.seed, args.heavy, groups, counts, soft, progress)
+            fuzz_target(pool, name, args.examples, args.seed, args.heavy, groups, counts, soft, progress,
+                        via_cli=args.cli)
             c = counts[name]
             progress(f"{name}: {sum(c.values())} examples in {time.monotonic() - t1:.1f} s: "
                      + ", ".join(f"{k} {v}" for k, v in sorted(c.items())))
