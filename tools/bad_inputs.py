@@ -469,6 +469,9 @@ def build_cases(work: Path, heavy: bool) -> list[Case]:
     add(Case("data loss: run --out ~ --force (HOME is a scratch folder)",
              ["run", str(c), "--solver", "hps", "--out", "~", "--force"], env={"HOME": str(fake_home)},
              sentinels=(s,), cwd=c.parent))
+    add(Case("data loss: run --out $HOME --force (HOME is a scratch folder)",
+             ["run", str(c), "--solver", "hps", "--out", str(fake_home), "--force"], env={"HOME": str(fake_home)},
+             sentinels=(s,), cwd=c.parent))
     c = tiny("run-out-foreign")
     foreign = c.parent / "photos"
     s = plant(foreign, "img.jpg")
