@@ -70,6 +70,9 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         raise ConfigError("--solvers is empty: give at least one solver")
     for name in solvers:
         get_solver(name)  # every name is checked before anything runs
+    from .sim.api import check_seed
+
+    check_seed(args.seed)
     scenario = args.scenario or DEFAULT_SCENARIO
     out = claim_output(args.out, "demo", force=args.force)
     out.mkdir(parents=True, exist_ok=True)

@@ -146,13 +146,19 @@ def merge(cfg: Any, updates: dict, prefix: str = "") -> Any:
         else:
             changes[k] = _coerce(v, hints.get(k, Any), key)
     try:
-        return dataclasses.replace(cfg, **changes)
-    except (ValueError, TypeError) as e:  # __post_init__ range checks
+        new = dataclasses.replace(cfg, **changes)
+        if callable(getattr(new, "validate", None)):  # sections checked when used (TapeConfig, ...)
+            new.validate()
+        return new
+    except (ValueError, TypeError, ConfigError) as e:  # __post_init__ range checks
         msg = " ".join(str(e).split())
         # "ScenarioConfig.rate_hz must ..." names the field by its class: name it by its key
         named = re.sub(rf"\b{re.escape(type(cfg).__name__)}\.(\w+)", lambda m: f"'{prefix}{m.group(1)}'", msg)
         if named != msg and named.startswith("'"):
             raise ConfigError(f"config key {named}") from None
+        first = re.match(r"(\w+)\b(.*)$", msg)  # "iterations must be ..." names a field of this section
+        if first and first.group(1) in names:
+            raise ConfigError(f"config key '{prefix}{first.group(1)}'{first.group(2)}") from None
         raise ConfigError(f"config section '{prefix.rstrip('.') or 'top level'}': {named}") from None
 
 

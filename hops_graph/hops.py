@@ -64,6 +64,15 @@ class TapeConfig:
     anchor: Literal["origin", "first-point"] = "origin"
     penalty: Literal["l1", "l2"] = "l1"
 
+    def __post_init__(self):  # checked when the config is resolved, so the message names the key
+        for name in ("lam", "lr"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+                raise ValueError(f"TapeConfig.{name} must be a positive number, got {v}")
+        it = self.iterations
+        if it is not None and (isinstance(it, bool) or not isinstance(it, (int, np.integer)) or it < 0):
+            raise ValueError(f"TapeConfig.iterations must be a non-negative integer or none, got {it}")
+
 
 @dataclass(frozen=True)
 class PoseBendConfig:

@@ -269,7 +269,8 @@ def _export_ireplica(res: SolveResult, out: Path, frames: list[int] | None, stag
         ok = np.isfinite(T).all(axis=(1, 2))
         file = out / f"object_{name}.json"
         if not ok.any():
-            raise CaptureError(stage.shown(file), "the object has no defined pose at any exported frame", key=name)
+            raise CaptureError(stage.shown(file), "not written: the result has no defined pose of the object "
+                                                  "at any exported frame, so nothing was exported", key=name)
         if not ok.all():
             log.warning("%s: %d frame(s) with an undefined pose are left out", stage.shown(file), int((~ok).sum()))
         q = _unit_quat_wxyz(T[ok, :3, :3])

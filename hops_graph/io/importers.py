@@ -438,6 +438,18 @@ def _opt_text(name: str, v: Any, what: str) -> str:
     return v
 
 
+def _opt_name(name: str, v: Any) -> str:
+    """An object name given as an option: a plain folder name of at most MAX_NAME_CHARS."""
+    v = _opt_text(name, v, "an object name")
+    if len(v) > limits.MAX_NAME_CHARS:
+        raise ConfigError(f"--opt {name}: the name has {len(v)} characters, more than the limit of "
+                          f"{limits.MAX_NAME_CHARS} (hops_graph.limits.MAX_NAME_CHARS)")
+    if v.startswith(".") or any(c in v for c in '/\\:*?"<>|') or not v.isprintable():
+        raise ConfigError(f"--opt {name}: '{v[:40]}' is not a plain folder name (no '/', '\\', ':', "
+                          "'*', '?', quotes, '<', '>', '|', control characters or a leading '.')")
+    return v
+
+
 def _opt_up(name: str, v: Any) -> str:
     if not isinstance(v, str) or v.lower() not in ("y", "z"):
         _bad_option(name, "y or z (the up axis of the source's world)", v)
@@ -480,7 +492,7 @@ _OPTION_PARSERS: dict[str, Callable[[str, Any], Any]] = {
     "max_dist_std_m": lambda n, v: _opt_number(n, v, 0.0, limits.MAX_POSITION_M, "m", lo_open=True),
     "body": lambda n, v: _opt_text(n, v, "a body motion file (.bvh, AMASS .npz, HPS .pkl, iReplica .json)"),
     "model": _opt_model,
-    "object_name": lambda n, v: _opt_text(n, v, "an object name"),
+    "object_name": lambda n, v: _opt_name(n, v),
     "motion": _opt_motion,
     "align_clocks": _opt_bool,
 }
@@ -697,7 +709,9 @@ def _text_error(path: Path, e: BaseException, what: str) -> NoReturn:
     if isinstance(e, UnicodeDecodeError):
         _fail(path, f"is not UTF-8 text, so not {_a(what)}")
     if isinstance(e, (gzip.BadGzipFile, zlib.error, EOFError)):
-        _fail(path, f"is not a readable gzip file ({_describe(e)}), so not {_a(what)}")
+        why = "it does not start with the gzip signature" if isinstance(e, gzip.BadGzipFile) else \
+            "its compressed data is damaged or cut short"
+        _fail(path, f"is not a readable gzip file ({why}), so not {_a(what)}")
     if isinstance(e, OSError):
         _fail(path, f"cannot be read: {e.strerror or _describe(e)}")
     _fail(path, f"is not a readable {what}: {_describe(e)}")

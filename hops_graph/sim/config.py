@@ -188,7 +188,7 @@ class CameraConfig:
                         "blank_rate_per_min": MAX_BLANK_RATE_PER_MIN})
         if not MIN_RATE_HZ <= self.rate_hz <= MAX_SIM_CAMERA_RATE_HZ:
             raise ValueError(f"CameraConfig.rate_hz must lie in [{MIN_RATE_HZ:g}, {MAX_SIM_CAMERA_RATE_HZ:g}] Hz, "
-                             f"got {self.rate_hz!r}")
+                             f"got {self.rate_hz:g}")
         if self.outlier_max_m < self.outlier_min_m:
             raise ValueError(f"CameraConfig.outlier_max_m ({self.outlier_max_m}) must be >= outlier_min_m "
                              f"({self.outlier_min_m})")
