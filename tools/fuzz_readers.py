@@ -8,8 +8,8 @@ that does not end in a valid object or one HopsError with a one-line message is 
 Findings are grouped by (reader, status, exception type, raising frame); for each group the
 smallest input is saved.
 
-Output folder (``--out``, default ``fuzz-readers-out``; refused when it exists and is not one of
-ours, replaced with ``--force`` when it is):
+Output folder (``--out``, default ``$TMPDIR/hops-fuzz-readers``; refused when it exists and is
+not one of ours, replaced with ``--force`` when it is):
 
 - ``summary.md``: outcomes per reader, then every distinct finding (reader, status, exception,
   message, last frame, the damage that caused it, the saved input);
@@ -18,7 +18,7 @@ ours, replaced with ``--force`` when it is):
   set; a FIFO, folder, /dev/zero link or missing file is described in ``SPECIAL.txt`` instead).
 
 Replay a saved input in this process with a full traceback:
-``python tools/fuzz_readers.py --replay fuzz-readers-out/findings/001-bvh``.
+``python tools/fuzz_readers.py --replay /tmp/hops-fuzz-readers/findings/001-bvh``.
 
 Examples::
 
@@ -32,6 +32,7 @@ import json
 import re
 import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -185,8 +186,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="hypothesis seed (default 0)")
     ap.add_argument("--readers", default=None,
                     help="comma list of readers or prefixes (default all; 'capture' is every capture file)")
-    ap.add_argument("--out", type=Path, default=Path("fuzz-readers-out"),
-                    help="output folder (default fuzz-readers-out)")
+    default_out = Path(tempfile.gettempdir()) / "hops-fuzz-readers"
+    ap.add_argument("--out", type=Path, default=default_out,
+                    help=f"output folder (default {default_out}); an earlier run's is replaced only with --force")
     ap.add_argument("--force", action="store_true", help="replace an earlier fuzz output folder")
     ap.add_argument("--timeout", type=float, default=10.0, help="seconds per example (default 10)")
     ap.add_argument("--memory-mb", type=int, default=1024,
