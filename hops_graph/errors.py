@@ -9,8 +9,20 @@ from __future__ import annotations
 from pathlib import Path
 
 
+def printable(text: str) -> str:
+    """``text`` with every non-printable character (control characters, lone surrogates) written
+    as its escape (``\\x02``), so that a message is always one clean line on a terminal."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else c.encode("unicode_escape", "backslashreplace").decode("ascii")
+                   for c in text)
+
+
 class HopsError(Exception):
-    """Base class of every error the project raises on purpose."""
+    """Base class of every error the project raises on purpose (printed as one clean line)."""
+
+    def __str__(self) -> str:
+        return printable(super().__str__())
 
 
 class CaptureError(HopsError):
