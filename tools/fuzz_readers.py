@@ -175,7 +175,12 @@ def replay(folder: Path) -> int:
         traceback.print_exc()
         from hops_graph.errors import HopsError
 
-        return 0 if isinstance(e, HopsError) else 1
+        if not isinstance(e, HopsError):
+            return 1
+        why = F.message_problem(str(e))
+        if why:
+            print(f"the HopsError's message is not one clean line: {why}")
+        return 1 if why else 0
 
 
 def main(argv=None) -> int:
