@@ -152,6 +152,7 @@ def test_summary_names_machine_solvers_and_failures(tiny_bench):
     assert "nan" not in text.lower().replace("nanmean", "")
 
 
+@pytest.mark.slow
 def test_process_pool_installs_the_registry(tiny_bench, failing_registered):
     out, res = tiny_bench
     pooled = run_bench("tiny", out / "pool", solvers=("hps-vol", FAILING), jobs=2, cache_dir=out / "cache")

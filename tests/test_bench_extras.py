@@ -24,6 +24,7 @@ def door_solved(tmp_path_factory):
     return cap, solve(cap, "hps-vol")
 
 
+@pytest.mark.slow
 def test_plot_capture_writes_nonempty_pngs(door_solved, tmp_path):
     from hops_graph.bench.plots import plot_capture
 
@@ -67,6 +68,7 @@ def test_object_angle_is_hinge_rotation():
 
 @pytest.mark.skipif(not (REAL / "tum_fr2_desk/fr2_desk_groundtruth.txt").exists(),
                     reason=f"real data absent: {REAL / 'tum_fr2_desk'}")
+@pytest.mark.slow
 def test_drift_cases_tum(tmp_path):
     from hops_graph.bench.drift import run_drift_cases
 
@@ -103,6 +105,7 @@ def test_drift_registry_accepts_a_new_method(tmp_path, monkeypatch):
     assert rows[0]["ate_bent_m"] == pytest.approx(rows[0]["ate_drift_m"])
 
 
+@pytest.mark.slow
 def test_scaling_small(tmp_path):
     from hops_graph.bench.scaling import run_scaling
 
@@ -193,6 +196,7 @@ def test_notebook_executes_on_the_quick_suite(tmp_path, monkeypatch):
 @pytest.mark.skipif(not (REAL / "aria_mps_sample/closed_loop_trajectory.csv").exists()
                     or not (REAL / "tum_fr2_desk/fr2_desk_groundtruth.txt").exists(),
                     reason=f"real data absent: {REAL}")
+@pytest.mark.slow
 def test_graph_corrects_drift_on_real_head_paths(tmp_path):
     """The graph's path solver on the real Aria and TUM head paths (seeded drift and camera):
     better than the authors' F_tr run to convergence, and under 3 cm."""

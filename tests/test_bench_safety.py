@@ -293,6 +293,7 @@ def test_drift_failures_are_listed(tmp_path, monkeypatch):
         drift.run_drift_cases(tmp_path / "out2", methods=["nope"], data_root=root)
 
 
+@pytest.mark.slow
 def test_scaling_failure_is_listed_and_reruns_reuse_the_captures(tmp_path, caplog):
     """`bench scaling --frames 100 --solvers graph`: its only run fails (too short to register)."""
     from hops_graph.bench.scaling import run_scaling

@@ -229,6 +229,7 @@ def test_missing_required_file(tiny_capture, file):
     expect_fault(tiny_capture, file, match="missing")
 
 
+@pytest.mark.slow
 def test_capture_without_camera_is_valid_and_solvers_say_what_they_need(tiny_capture, tmp_path):
     import subprocess
     import sys

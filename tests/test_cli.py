@@ -1,6 +1,7 @@
 """The command line: light imports for --help, clean errors, exit codes."""
 import subprocess
 import sys
+import pytest
 
 
 def run(*args, cwd=None):
@@ -39,6 +40,7 @@ def test_no_command_prints_help():
     assert r.returncode == 2 and "COMMAND" in r.stdout
 
 
+@pytest.mark.slow
 def test_demo_simulates_validates_and_solves(tmp_path):
     r = run("demo", "--out", str(tmp_path / "demo"), "--solvers", "hps-vol")
     assert r.returncode == 0, r.stderr

@@ -34,6 +34,7 @@ def solved(drag_chair):
     return cap, out
 
 
+@pytest.mark.slow
 def test_graph_beats_the_reference_on_a_drag(solved):
     _, res = solved
     g, h = res["graph"].metrics["overall"], res["hops"].metrics["overall"]
@@ -109,6 +110,7 @@ def test_thirty_percent_outliers_barely_move_the_head(drag_chair):
     assert worse < 1.2 * clean, (clean, worse)
 
 
+@pytest.mark.slow
 def test_window_emits_every_keyframe_once_in_order_after_the_lag(drag_chair):
     cap = read_capture(drag_chair)
     cfg = GraphConfig()
@@ -128,6 +130,7 @@ def test_window_emits_every_keyframe_once_in_order_after_the_lag(drag_chair):
         assert ks == list(range(len(p.kf)))
 
 
+@pytest.mark.slow
 def test_window_latency_is_the_lag(drag_chair):
     """A keyframe is emitted only after data at least ``lag_s`` newer has arrived, and, after the
     warm-up and away from the interaction (held until the object is seen again), no later than
@@ -232,6 +235,7 @@ def test_no_gated_camera_is_a_clear_error(drag_chair, tmp_path):
         solve_graph(cap, GraphConfig())
 
 
+@pytest.mark.slow
 def test_cli_run_saves_the_resolved_config_and_refuses_a_bad_key(drag_chair, tmp_path):
     out = tmp_path / "res"
     r = subprocess.run([sys.executable, "-m", "hops_graph.cli", "run", str(drag_chair), "--solver", "graph",

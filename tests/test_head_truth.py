@@ -33,6 +33,7 @@ def test_tum_reader_names_the_bad_line(tmp_path):
         read_tum_trajectory(f)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not ARIA.is_dir(), reason=f"real data absent: {ARIA}")
 def test_aria_head_truth_is_the_recording(tmp_path):
     tr = build_head_truth(f"aria:{ARIA}", 0, ScenarioConfig())
@@ -54,6 +55,7 @@ def test_aria_head_truth_is_the_recording(tmp_path):
     assert len(cap.contacts) == 1 and cap.objects["cart"].motion == "drag"
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not TUM.is_file(), reason=f"real data absent: {TUM}")
 def test_tum_capture_runs_through_the_graph(tmp_path):
     from hops_graph.pipeline import solve

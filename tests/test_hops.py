@@ -79,6 +79,7 @@ def solved(drag_chair):
     return {name: solve(cap, name).metrics for name in ("hps", "hps-vol", "hops")}
 
 
+@pytest.mark.slow
 def test_paper_ordering_on_a_simulated_drag(solved):
     m = {k: v["overall"] for k, v in solved.items()}
     assert m["hops"]["contact_gap_cm"] < m["hps-vol"]["contact_gap_cm"]

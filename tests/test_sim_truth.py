@@ -233,6 +233,7 @@ def test_objects_are_seen_from_afar_before_and_after(scenario):
         assert seen[tr.t > c.interval.end].sum() >= 30, "not in view after"
 
 
+@pytest.mark.slow
 def test_long_walk_default_length_and_several_interactions():
     tr = build_truth("long-walk", 1)  # default config: at least 10 minutes
     assert tr.t[-1] >= 600.0
