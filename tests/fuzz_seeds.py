@@ -955,6 +955,54 @@ if st is not None:
             out[f"gt/objects/{new}.npz"] = out.pop(g)
         return out, f"object folder renamed {new!r}"[:120]
 
+    def _reparses(kind: str, b) -> bool:
+        """Whether a damaged file can take a second structural damage of its kind."""
+        if not isinstance(b, bytes):
+            return False
+        try:
+            if kind == "json":
+                if b.count(b"[") + b.count(b"{") > 500:  # deep nesting: parse depth depends on the stack
+                    return False
+                json.loads(b)
+            elif kind == "npz":
+                return all(isinstance(v, np.ndarray) for v in _load_members(b).values())
+            elif kind == "npy":
+                return isinstance(np.load(io.BytesIO(b), allow_pickle=False), np.ndarray)
+            elif kind == "csvgz":
+                import csv as _csv
+
+                rows = list(_csv.reader(io.StringIO(gzip.decompress(b).decode())))
+                return len(rows) >= 2 and all(rows)
+            elif kind == "csv":
+                import csv as _csv
+
+                rows = list(_csv.reader(io.StringIO(b.decode())))
+                return len(rows) >= 2 and all(rows)
+            elif kind in ("tum", "bvh", "toml"):
+                t = b.decode()
+                return any(ln.strip() for ln in t.split("\n")) and (kind != "toml" or "=" in t) and \
+                    (kind != "bvh" or "Frames: 4" in t)
+            elif kind == "ply":
+                lines = b[:b.index(b"end_header\n")].decode("ascii").split("\n")
+                return len(lines) >= 3 and lines[1].startswith("format") and \
+                    any(ln.startswith("element vertex") for ln in lines) and \
+                    any(ln.startswith("property double") for ln in lines)
+            elif kind == "pickle":
+                d = pickle.loads(b)
+                return isinstance(d, dict) and bool(d) and all(isinstance(v, (np.ndarray, str)) for v in d.values())
+            return True
+        except Exception:
+            return False
+
+    @st.composite
+    def twice(draw, kind: str, data: bytes, heavy: bool):
+        """Two structural damages of the same file, the second on the result of the first."""
+        b, how = draw(STRUCTURAL[kind](data, heavy))
+        if _reparses(kind, b):
+            b2, how2 = draw(STRUCTURAL[kind](b, heavy))
+            return b2, f"{how}; then {how2}"
+        return b, how
+
     def damaged(name: str, structural_weight: int = 3, heavy: bool = False):
         """Strategy of :class:`Example` for target ``name``: the seed with its file damaged.
         ``heavy`` adds decompression bombs of 128-256 MiB (slow; the tool's ``--heavy``)."""
@@ -964,7 +1012,7 @@ if st is not None:
             return folder_damage(files, t.file).map(lambda r: Example(name, r[0], f"{t.file}: {r[1]}"))
         data = files[t.file]
         structural = STRUCTURAL[t.kind](data, heavy)
-        strat = st.one_of(*([structural] * structural_weight), byte_damage(data))
+        strat = st.one_of(*([structural] * structural_weight), byte_damage(data), twice(t.kind, data, heavy))
 
         def build(res):
             v, how = res

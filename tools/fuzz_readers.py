@@ -34,6 +34,7 @@ import shutil
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -78,6 +79,9 @@ def fuzz_target(pool: F.ReaderPool, name: str, examples: int, seed: int, heavy: 
                 counts: dict, soft: dict, progress, via_cli: bool = False) -> None:
     from hypothesis import HealthCheck, Phase, Verbosity, given, settings
     from hypothesis import seed as hseed
+    from hypothesis.errors import HypothesisWarning
+
+    warnings.filterwarnings("ignore", category=HypothesisWarning)  # reprs of large seed inputs
 
     t = F.TARGETS[name]
     counts[name] = {}
@@ -106,7 +110,12 @@ def fuzz_target(pool: F.ReaderPool, name: str, examples: int, seed: int, heavy: 
         if g["best_size"] is None or size < g["best_size"]:
             g["best"], g["best_size"], g["outcome"] = example, size, out
 
-    run()
+    try:
+        run()
+    except Exception as e:  # a fault of the strategies (tests/fuzz_seeds.py), not of a reader
+        progress(f"  {name}: the input generator failed ({type(e).__name__}: {str(e)[:200]}); "
+                 "this reader's run stops here")
+        counts[name]["generator-error"] = counts[name].get("generator-error", 0) + 1
 
 
 def write_report(out: Path, args, groups: dict, counts: dict, soft: dict, seconds: float, restarts: int) -> None:
@@ -153,7 +162,8 @@ def write_report(out: Path, args, groups: dict, counts: dict, soft: dict, second
     (out / "summary.md").write_text("\n".join(lines) + "\n")
 
 
-STATUSES = ("ok", "hops", "skipped", "invalid", "bad-message", "exception", "memory", "timeout", "crash", "checker-error")
+STATUSES = ("ok", "hops", "skipped", "invalid", "bad-message", "exception", "memory", "timeout", "crash", "checker-error",
+            "generator-error")
 
 
 def replay(folder: Path) -> int:
