@@ -25,6 +25,7 @@ import numpy as np
 
 from . import FORMAT_NAME, FORMAT_VERSIONS, limits
 from .errors import CaptureError
+from .safe_io import load_npz, npy_header, read_json
 
 log = logging.getLogger(__name__)
 
@@ -263,8 +264,6 @@ def _first_bad(mask: np.ndarray) -> int:
 #: The capture folder being read (set by :func:`read_capture`): every file it opens must resolve
 #: inside it (a symlink leading outside the capture is refused).
 _ROOT: contextvars.ContextVar[Path | None] = contextvars.ContextVar("hops_capture_root", default=None)
-#: Most members in one ``.npz`` archive (ours hold at most 8 arrays); more is not a capture file.
-MAX_NPZ_MEMBERS = 256
 #: Longest ``.ply`` header read before the data starts, bytes.
 MAX_PLY_HEADER_BYTES = 64 * 1024
 #: Characters that are not safe in a file name on some system (besides control characters).
@@ -328,103 +327,11 @@ def _check_file(path: Path) -> os.stat_result:
     return st
 
 
-def _npy_header(fp, member_size: int, file: Path, key: str | None, frame: int | None = None):
-    """Read and check a ``.npy`` header from ``fp``: (shape, dtype, fortran order), refusing
-    object arrays, more than ``limits.MAX_ARRAY_ELEMENTS`` elements and data larger than the
-    ``member_size`` bytes the file or zip member holds, before anything is allocated."""
-    try:
-        version = np.lib.format.read_magic(fp)
-        if version == (1, 0):
-            shape, fortran, dtype = np.lib.format.read_array_header_1_0(fp)
-        elif version in ((2, 0), (3, 0)):
-            shape, fortran, dtype = np.lib.format.read_array_header_2_0(fp)
-        else:
-            raise ValueError(f"unsupported .npy version {version}")
-        offset = fp.tell()
-    except Exception as e:  # bad magic, bad header text, truncated
-        if key is not None and frame is None:
-            _fail(file, f"member is not a .npy array (numpy.savez writes one per key): {e}", key=key)
-        _fail(file, f"is not a readable .npy array: {e}", key=key, frame=frame)
-    if dtype.hasobject:
-        _fail(file, "holds an object array, which cannot be read without pickle (store numbers as "
-                    "float/int arrays and text as numpy unicode)", key=key, frame=frame)
-    n = 1
-    for d in shape:
-        n *= int(d)
-    if n > limits.MAX_ARRAY_ELEMENTS:
-        _fail(file, f"declares {n:.3g} elements (shape {tuple(int(d) for d in shape)}), more than the limit "
-                    f"of {limits.MAX_ARRAY_ELEMENTS:.3g} (hops_graph.limits.MAX_ARRAY_ELEMENTS)", key=key,
-              frame=frame)
-    if offset + n * dtype.itemsize > member_size:
-        _fail(file, f"is truncated: its header declares shape {tuple(int(d) for d in shape)} of {dtype} "
-                    f"({n * dtype.itemsize} bytes) but only {max(0, member_size - offset)} bytes follow",
-              key=key, frame=frame)
-    return shape, dtype, fortran
-
-
 def _load_npz(path: Path) -> dict[str, np.ndarray]:
-    """Every array of an ``.npz`` archive, loaded without pickle; faults name the key.
-
-    The zip's declared sizes and each member's ``.npy`` header are checked against
-    :mod:`hops_graph.limits` before a member is decompressed (decompression bombs, raw members,
-    headers that declare more data than the member holds)."""
-    st = _check_file(path)
-    try:
-        zf = zipfile.ZipFile(path)
-    except Exception:  # noqa: BLE001 (BadZipFile, truncated directory, bad offsets)
-        _fail(path, "is not an .npz archive (write it with numpy.savez)")
-    out: dict[str, np.ndarray] = {}
-    with zf:
-        infos = zf.infolist()
-        if len(infos) > MAX_NPZ_MEMBERS:
-            _fail(path, f"holds {len(infos)} members, more than an .npz of the format can "
-                        f"(at most {MAX_NPZ_MEMBERS})")
-        total = 0
-        for info in infos:
-            name = info.filename
-            key = name[:-4] if name.endswith(".npy") else name
-            size, csize = int(info.file_size), int(info.compress_size)
-            total += size
-            if size > limits.MAX_DECOMPRESSED_BYTES or total > limits.MAX_DECOMPRESSED_BYTES:
-                _fail(path, f"declares {max(size, total)} bytes once decompressed, more than the limit of "
-                            f"{limits.MAX_DECOMPRESSED_BYTES} bytes (hops_graph.limits.MAX_DECOMPRESSED_BYTES)",
-                      key=key)
-            if size > limits.BOMB_RATIO_FROM_BYTES and size > limits.MAX_COMPRESSION_RATIO * max(csize, 1):
-                _fail(path, f"decompresses {size / max(csize, 1):.0f}x ({csize} to {size} bytes), more than the "
-                            f"limit of {limits.MAX_COMPRESSION_RATIO}x (hops_graph.limits.MAX_COMPRESSION_RATIO): "
-                            "a decompression bomb, not numpy.savez output", key=key)
-            if csize > st.st_size:
-                _fail(path, f"is truncated: member of {csize} bytes in a file of {st.st_size} bytes", key=key)
-            if info.is_dir() or not name.endswith(".npy"):
-                _fail(path, f"member '{name[:60]}' is not a .npy array (stored raw); write the archive "
-                            "with numpy.savez", key=key)
-            try:
-                with zf.open(info) as f:
-                    shape, dtype, fortran = _npy_header(f, size, path, key)
-                with zf.open(info) as f:
-                    a = np.lib.format.read_array(f, allow_pickle=False)
-            except CaptureError:
-                raise
-            except Exception as e:  # noqa: BLE001 (CRC errors, truncated data, bad compression)
-                _fail(path, f"is not a readable .npz file: {e}", key=key)
-            out[key] = a
-    return out
-
-
-def _json_depth_ok(data, limit: int) -> bool:
-    """True when ``data`` nests lists/dicts at most ``limit`` deep (iterative: no recursion)."""
-    stack = [(data, 1)]
-    while stack:
-        v, d = stack.pop()
-        if isinstance(v, dict):
-            if d > limit:
-                return False
-            stack.extend((x, d + 1) for x in v.values())
-        elif isinstance(v, list):
-            if d > limit:
-                return False
-            stack.extend((x, d + 1) for x in v)
-    return True
+    """Every array of an ``.npz`` archive, loaded without pickle and checked against
+    :mod:`hops_graph.limits` before it is decompressed (:func:`hops_graph.safe_io.load_npz`)."""
+    _check_file(path)
+    return load_npz(path)
 
 
 def _load_json(path: Path) -> dict:
@@ -432,32 +339,9 @@ def _load_json(path: Path) -> dict:
     if st.st_size > limits.MAX_JSON_BYTES:
         _fail(path, f"is {st.st_size} bytes, more than the limit of {limits.MAX_JSON_BYTES} bytes for a JSON "
                     "file (hops_graph.limits.MAX_JSON_BYTES)")
-    try:
-        with open(path, "rb") as f:
-            raw = f.read(limits.MAX_JSON_BYTES + 1)
-    except OSError as e:
-        _fail(path, f"cannot be read: {e.strerror or e}")
-    if len(raw) > limits.MAX_JSON_BYTES:
-        _fail(path, f"is more than the limit of {limits.MAX_JSON_BYTES} bytes for a JSON file "
-                    "(hops_graph.limits.MAX_JSON_BYTES)")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as e:
-        _fail(path, f"is not UTF-8 text: {e}")
-    deep = (f"nests lists or objects deeper than the limit of {limits.MAX_NESTING_DEPTH} levels "
-            "(hops_graph.limits.MAX_NESTING_DEPTH)")
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as e:
-        _fail(path, f"is not valid JSON (line {e.lineno}, column {e.colno}): {e.msg}")
-    except RecursionError:
-        _fail(path, deep)
-    except ValueError as e:  # e.g. an integer of more than 4300 digits
-        _fail(path, f"is not valid JSON: {e}")
+    data = read_json(path)
     if not isinstance(data, dict):
         _fail(path, "must hold a JSON object at the top level")
-    if not _json_depth_ok(data, limits.MAX_NESTING_DEPTH):
-        _fail(path, deep)
     return data
 
 
@@ -1034,7 +918,7 @@ def _load_points_npy(path: Path, index: int, mmap: bool = False) -> np.ndarray:
     st = _check_file(path)
     try:
         with open(path, "rb") as f:
-            _npy_header(f, st.st_size, path, None, frame=index)
+            npy_header(f, st.st_size, path, None, frame=index)
     except OSError as e:
         _fail(path, f"cannot be read: {e.strerror or e}", frame=index)
     try:

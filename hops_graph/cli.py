@@ -54,8 +54,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from .capture import read_capture
     from .outputs import claim_output, write_marker
     from .pipeline import run_to_folder

@@ -376,7 +376,7 @@ def test_read_amass_malformed(tmp_path):
     with pytest.raises(CaptureError, match="key 'mocap_framerate'"):
         imp.read_amass(p)
     (tmp_path / "b.npz").write_bytes(b"garbage")
-    with pytest.raises(CaptureError, match="b.npz.*not a readable"):
+    with pytest.raises(CaptureError, match="b.npz.*not an .npz archive"):
         imp.read_amass(tmp_path / "b.npz")
 
 

@@ -425,7 +425,7 @@ def test_absurd_smpl_values_name_the_key_and_frame(tmp_path):
     with zipfile.ZipFile(tmp_path / "raw.npz", "w") as z:  # a member stored as raw bytes
         z.writestr("poses", b"\0" * 64)
         z.writestr("trans.npy", _npy(np.zeros((1, 3))))
-    with pytest.raises(CaptureError, match=r"raw\.npz: key 'poses': is stored as raw bytes, not as a \.npy array"):
+    with pytest.raises(CaptureError, match=r"raw\.npz: key .poses.: member .poses. is stored as raw bytes, not as a \.npy array"):
         imp.read_amass(tmp_path / "raw.npz")
     tum = tmp_path / "far.txt"
     tum.write_text("0 0 0 0 0 0 0 1\n1 1e300 0 0 0 0 0 1\n")

@@ -82,7 +82,7 @@ def test_raw_npz_member_is_named(tiny_capture, capsys):
     path = tiny_capture / "camera.npz"
     with zipfile.ZipFile(path, "a") as zf:
         zf.writestr("notes.txt", b"hello")
-    msg = fault(tiny_capture, "camera.npz", key="notes.txt", match=("stored raw", "numpy.savez"))
+    msg = fault(tiny_capture, "camera.npz", key="notes.txt", match=("stored as raw bytes", "numpy.savez"))
     assert "dtype" not in msg
     cli_exit_2(["validate", str(tiny_capture)], capsys)
 
@@ -160,7 +160,7 @@ def test_complex_poses_are_refused(tiny_capture):
 # ----------------------------------------------------------------------------- 2. JSON
 def test_deeply_nested_meta_json(tiny_capture, capsys):
     (tiny_capture / "meta.json").write_text('{"x": ' + "[" * 200_000 + "]" * 200_000 + "}")
-    fault(tiny_capture, "meta.json", match=("nests", "MAX_NESTING_DEPTH"))
+    fault(tiny_capture, "meta.json", match=("nested deeper than 32", "MAX_NESTING_DEPTH"))
     cli_exit_2(["validate", str(tiny_capture)], capsys)
 
 

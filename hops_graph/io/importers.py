@@ -72,7 +72,6 @@ import csv
 import functools
 import gzip
 import io
-import json
 import logging
 import math
 import struct
@@ -92,6 +91,7 @@ from ..capture import (ROLES, BodyStream, Calibration, CameraStream, Capture, Hi
                        ObjectLocalizations, ObjectModel, SceneObject, empty_camera,
                        read_points_file, write_capture)
 from ..errors import CaptureError, ConfigError, HopsError
+from ..safe_io import load_npz, read_json
 from ..geometry import make_pose
 from ..skeleton import DEFAULT_ROLES, default_skeleton
 from .safe_pickle import check_structure, load_pickle
@@ -257,30 +257,8 @@ def _read_json(path: Path, what: str) -> Any:
     """A JSON file, at most MAX_JSON_BYTES and MAX_NESTING_DEPTH deep, as Python data."""
     _require_file(path, what)
     _file_size(path, limits.MAX_JSON_BYTES, "a JSON file (hops_graph.limits.MAX_JSON_BYTES)")
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except UnicodeDecodeError as e:
-        _fail(path, f"is not UTF-8 text (byte {e.start}): not a JSON file")
-    except OSError as e:
-        _fail(path, f"cannot be read: {e.strerror or e}")
-    deep = f"is nested deeper than {limits.MAX_NESTING_DEPTH} levels of lists/objects " \
-           "(hops_graph.limits.MAX_NESTING_DEPTH)"
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as e:
-        _fail(path, f"line {e.lineno}: is not valid JSON (column {e.colno}): {e.msg}")
-    except RecursionError:
-        _fail(path, deep)
-    except MemoryError:
-        _fail(path, "is too large to parse as JSON in memory")
-    except ValueError as e:  # e.g. an integer of more than 4300 digits
-        _fail(path, f"is not valid JSON: {_describe(e)}")
-    try:
-        check_structure(data, path)
-    except CaptureError as e:
-        if "nested deeper" in e.detail:
-            _fail(path, deep)
-        raise
+    data = read_json(path)
+    check_structure(data, path)
     return data
 
 
@@ -859,56 +837,8 @@ _NPZ_KEYS = ("poses", "trans", "mocap_framerate", "mocap_frame_rate", "betas")
 
 def _read_npz(path: Path, keys: Sequence[str]) -> dict[str, np.ndarray]:
     """The members ``keys`` (those present) of an ``.npz`` archive, each checked from its zip and
-    ``.npy`` headers before it is decompressed: a ``.npy`` array (not raw bytes), no object dtype,
-    at most MAX_ARRAY_ELEMENTS elements and MAX_DECOMPRESSED_BYTES, and not a decompression bomb."""
-    if not zipfile.is_zipfile(path):
-        _fail(path, "is not a readable .npz archive (a zip of .npy arrays, written by numpy.savez)")
-    out: dict[str, np.ndarray] = {}
-    with zipfile.ZipFile(path) as zf:
-        members = {}
-        for info in zf.infolist():
-            stem = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
-            members.setdefault(stem, info)
-        for k in keys:
-            info = members.get(k)
-            if info is None:
-                continue
-            if not info.filename.endswith(".npy"):
-                _fail(path, "is stored as raw bytes, not as a .npy array (write the file with numpy.savez)", key=k)
-            if info.file_size > limits.MAX_DECOMPRESSED_BYTES:
-                _fail(path, f"is {info.file_size / 1024**3:.3g} GiB uncompressed, more than the limit of "
-                            f"{limits.MAX_DECOMPRESSED_BYTES / 1024**3:g} GiB (hops_graph.limits.MAX_DECOMPRESSED_BYTES)",
-                      key=k)
-            if info.file_size > limits.BOMB_RATIO_FROM_BYTES and \
-                    info.file_size > limits.MAX_COMPRESSION_RATIO * max(info.compress_size, 1):
-                _fail(path, f"decompresses {info.compress_size} bytes into {info.file_size} bytes, a ratio above "
-                            f"{limits.MAX_COMPRESSION_RATIO} to 1: refused as a decompression bomb "
-                            "(hops_graph.limits.MAX_COMPRESSION_RATIO)", key=k)
-            try:
-                with zf.open(info) as f:
-                    version = np.lib.format.read_magic(f)
-                    if version == (1, 0):
-                        shape, _, dtype = np.lib.format.read_array_header_1_0(f)
-                    elif version == (2, 0):
-                        shape, _, dtype = np.lib.format.read_array_header_2_0(f)
-                    else:
-                        _fail(path, f"is a .npy array of format version {version[0]}.{version[1]} "
-                                    "(1.0 or 2.0 expected)", key=k)
-            except CaptureError:
-                raise
-            except Exception as e:  # numpy parses the header text with ast/tokenize: any error there
-                _fail(path, f"has an unreadable .npy header: {_describe(e)}", key=k)
-            if dtype.hasobject:
-                _fail(path, "holds an object array (needs pickle, refused)", key=k)
-            limits.check_elements(math.prod(shape), path, key=k)
-            if math.prod(shape) * dtype.itemsize > info.file_size:
-                _fail(path, f"is truncated: shape {tuple(shape)} needs more bytes than the member holds", key=k)
-            try:
-                with zf.open(info) as f:
-                    out[k] = np.lib.format.read_array(f, allow_pickle=False)
-            except (ValueError, EOFError, OSError, zipfile.BadZipFile, zlib.error) as e:
-                _fail(path, f"is not a readable .npy array: {_describe(e)}", key=k)
-    return out
+    ``.npy`` headers before it is decompressed (:func:`hops_graph.safe_io.load_npz`)."""
+    return load_npz(path, keys)
 
 
 @_robust("AMASS .npz")
