@@ -1,4 +1,4 @@
-"""Factor families of the factor-graph solver (``hops_graph.graph``), one module per family.
+"""Factor families of the factor-graph solver (``hops_graph.graph.batch``), one module per family.
 
 - :mod:`factors.imu`: IMU relative motion between root keyframes (noise grows with the step),
   and the tie of the root to the X^WZ variable;

@@ -16,8 +16,8 @@ EXIT_USAGE = 2
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from .capture import read_capture
-    from .summary import format_summary, summarize_capture
+    from .core.capture import read_capture
+    from .core.summary import format_summary, summarize_capture
 
     cap = read_capture(args.capture)
     print(format_summary(summarize_capture(cap)))
@@ -32,9 +32,9 @@ def _sim_config(args: argparse.Namespace):
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from .capture import read_capture
+    from .core.capture import read_capture
     from .sim import simulate_to_folder
-    from .summary import format_summary, summarize_capture
+    from .core.summary import format_summary, summarize_capture
 
     from .outputs import claim_output
 
@@ -54,12 +54,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from .capture import read_capture
+    from .core.capture import read_capture
     from .outputs import claim_output, write_marker
     from .pipeline import run_to_folder
     from .sim import DEFAULT_SCENARIO, simulate_to_folder
     from .solvers import get_solver
-    from .summary import format_summary, summarize_capture
+    from .core.summary import format_summary, summarize_capture
 
     solvers = [x.strip() for x in args.solvers.split(",") if x.strip()]
     if not solvers:

@@ -100,7 +100,7 @@ def foreign_entry(path: str | Path, kind: str) -> str | None:
             return "it has no hops-graph stats.json"
         bad = _entries_match(p, RESULT_ENTRIES, lambda d: foreign_entry(d, "export") is None)
     elif kind == "capture":
-        from .capture import FORMAT_NAME
+        from .core.capture import FORMAT_NAME
 
         meta = _json_file(p / "meta.json")
         if not meta or meta.get("format") != FORMAT_NAME:

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from . import config as cfgmod
-from .capture import Capture, read_capture
+from .core.capture import Capture, read_capture
 from .result import SolveResult, read_result, write_result
 from .solvers import get_solver
 
@@ -36,7 +36,7 @@ def solve(capture: Capture | str | Path, solver_name: str, config: Any = None,
     res.stats.setdefault("wall_time_s", wall)
     res.config = cfg
     if evaluate and cap.gt is not None:
-        from .metrics import evaluate as evaluate_result
+        from .evaluation.metrics import evaluate as evaluate_result
 
         res.metrics = evaluate_result(res, cap)
     log.info("%s on %s: %.2f s", solver_name, cap.meta.name, wall)
@@ -93,7 +93,7 @@ def evaluate_folder(result: str | Path, capture: str | Path, out: str | Path | N
     only with ``overwrite``, and only when it is a metrics file of ours.
     """
     from .errors import CaptureError
-    from .metrics import evaluate as evaluate_result
+    from .evaluation.metrics import evaluate as evaluate_result
     from .outputs import OutputError, _json_file, write_file_atomic
 
     res = read_result(result)

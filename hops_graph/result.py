@@ -1,6 +1,6 @@
 """The one result object that every solver returns and everything else reads.
 
-:class:`SolveResult` holds the refined body (as a :class:`~hops_graph.capture.BodyStream` in the
+:class:`SolveResult` holds the refined body (as a :class:`~hops_graph.core.capture.BodyStream` in the
 scene frame W), every object's pose at every body frame, the resolved configuration, the run
 time of each stage and solver statistics. :func:`write_result` writes the result folder of
 ``docs/format.md`` (atomically); :func:`read_result` reads it back.
@@ -16,10 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from .capture import BodyStream
+from .core.capture import BodyStream
 from .errors import CaptureError
-from .geometry import make_pose, pose_to_tum
-from .kinematics import forward_kinematics
+from .core.geometry import make_pose, pose_to_tum
+from .core.kinematics import forward_kinematics
 
 RESULT_FORMAT = "hops-result"
 RESULT_VERSION = 1
@@ -36,7 +36,7 @@ class SolveResult:
     rotation first, rad^2 and m^2); ``T_head_camera`` the camera-to-head calibration the solver
     used (4,4) or None; ``stage_times`` seconds per stage; ``stats`` free-form solver statistics
     (iterations, error per factor family before/after, ...); ``metrics`` filled by
-    :mod:`hops_graph.metrics` when the capture has ``gt/``.
+    :mod:`hops_graph.evaluation.metrics` when the capture has ``gt/``.
     """
 
     solver: str

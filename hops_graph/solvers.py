@@ -29,11 +29,11 @@ class Solver:
 
 # name -> (module, attribute of a Solver in that module)
 _REGISTRY: dict[str, tuple[str, str]] = {
-    "hops": ("hops_graph.hops", "HOPS_SOLVER"),
-    "hps": ("hops_graph.hops", "HPS_SOLVER"),
-    "hps-vol": ("hops_graph.hops", "HPS_VOL_SOLVER"),
-    "graph": ("hops_graph.graph", "GRAPH_SOLVER"),
-    "graph-window": ("hops_graph.graph_window", "WINDOW_SOLVER"),
+    "hops": ("hops_graph.reference.hops", "HOPS_SOLVER"),
+    "hps": ("hops_graph.reference.hops", "HPS_SOLVER"),
+    "hps-vol": ("hops_graph.reference.hops", "HPS_VOL_SOLVER"),
+    "graph": ("hops_graph.graph.batch", "GRAPH_SOLVER"),
+    "graph-window": ("hops_graph.graph.window", "WINDOW_SOLVER"),
 }
 
 

@@ -24,10 +24,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hops_graph.capture import (Calibration, CameraStream, Capture, ContactInterval, GroundTruth,
+from hops_graph.core.capture import (Calibration, CameraStream, Capture, ContactInterval, GroundTruth,
                                 BodyStream, Meta, ObjectLocalizations, ObjectModel, SceneObject,
                                 write_capture)
-from hops_graph.geometry import make_pose, rot_z
+from hops_graph.core.geometry import make_pose, rot_z
 
 BODY_RATE_HZ = 60.0
 BODY_FRAMES = 121

@@ -110,7 +110,7 @@ def _npz(**arrays) -> bytes:
 def _capture_seed() -> Files:
     """The tiny capture of ``tests/conftest.py`` (with gt/ and its point clouds), as bytes."""
     from conftest import make_tiny_capture, make_tiny_gt_points
-    from hops_graph.capture import write_capture
+    from hops_graph.core.capture import write_capture
 
     with tempfile.TemporaryDirectory() as d:
         root = write_capture(make_tiny_capture(), Path(d) / "tiny", gt_points=make_tiny_gt_points())
@@ -486,6 +486,7 @@ if st is not None:
     DTYPES = ["float32", "float16", "int8", "int64", "uint8", "bool", "complex128", "<U3", "S3",
               "object", "M8[s]", "V8", "<f8", ">f8"]
     SHAPES = [(), (0,), (1,), (2,), (7,), (3, 4, 4), (1, 1), (0, 3), (5, 0, 3), (2, 2, 2, 2)]
+    _BOMBS: dict = {}  # decompression bombs are slow to build: one of each kind per run
     HUGE_HEADER_SHAPES = [(10**8, 72), (2**40,), (2**62,), (10**6, 24, 3), (-1,), (3, 10**12)]
 
     def _load_members(data: bytes) -> dict[str, np.ndarray]:
@@ -597,6 +598,9 @@ if st is not None:
         # a compressed member of zeros that unpacks to much more than the archive
         k = draw(st.sampled_from(keys))
         n = draw(st.sampled_from([2**22, 2**25] if heavy else [2**20]))  # float64: 32 or 256 MiB; 8 MiB
+        ck = (data, k, n)
+        if ck in _BOMBS:
+            return _BOMBS[ck]
         hdr = io.BytesIO()
         np.lib.format.write_array_header_1_0(hdr, {"descr": "<f8", "fortran_order": False, "shape": (n,)})
         zb = io.BytesIO()
@@ -609,7 +613,8 @@ if st is not None:
                 chunk = b"\0" * 2**20
                 for _ in range(n * 8 // 2**20):
                     m.write(chunk)
-        return zb.getvalue(), f"{k}: deflate bomb of {n * 8 / 2**20:g} MiB zeros, shape ({n},)"
+        _BOMBS[ck] = zb.getvalue(), f"{k}: deflate bomb of {n * 8 / 2**20:g} MiB zeros, shape ({n},)"
+        return _BOMBS[ck]
 
     @st.composite
     def npy_damage(draw, data: bytes):
@@ -686,14 +691,17 @@ if st is not None:
         if op == "concat":
             return data + draw(st.binary(max_size=16)), "bytes after the gzip member"
         n = draw(st.sampled_from([2**26 + 2**22, 2**28]))  # 68 MiB, 256 MiB of repeated rows
+        if (data, n) in _BOMBS:
+            return _BOMBS[data, n]
         line = raw.splitlines(keepends=True)[1]
-        comp = __import__("zlib").compressobj(9, 8, 31)
+        comp = __import__("zlib").compressobj(1, 8, 31)
         parts = [comp.compress(raw)]
         blk = line * (2**20 // len(line))
         for _ in range(n // len(blk)):
             parts.append(comp.compress(blk))
         parts.append(comp.flush())
-        return b"".join(parts), f"gz bomb: {n / 2**20:g} MiB of repeated rows"
+        _BOMBS[data, n] = b"".join(parts), f"gz bomb: {n / 2**20:g} MiB of repeated rows"
+        return _BOMBS[data, n]
 
     @st.composite
     def token_damage(draw, data: bytes, specials: list[str]):
@@ -1070,7 +1078,7 @@ def _check_times(t, what) -> list[str]:
 
 
 def _check_body(b) -> list[str]:
-    from hops_graph.capture import BodyStream
+    from hops_graph.core.capture import BodyStream
 
     if not isinstance(b, BodyStream):
         return [f"body is a {type(b).__name__}"]
@@ -1159,7 +1167,7 @@ def _range_problems(cap) -> list[str]:
 
 
 def _check_capture(cap) -> list[str]:
-    from hops_graph.capture import Capture
+    from hops_graph.core.capture import Capture
 
     if not isinstance(cap, Capture):
         return [f"read_capture returned a {type(cap).__name__}"]
@@ -1220,7 +1228,7 @@ def check_result(call: str, r: Any) -> list[str]:
             return ["points not a non-empty finite (P,3) array"]
         return []
     if call == "import":
-        from hops_graph.capture import read_capture
+        from hops_graph.core.capture import read_capture
 
         return _check_capture(read_capture(r.path))
     if call in ("cli-validate", "cli-import"):
@@ -1275,7 +1283,7 @@ def _call(call: str, root: Path, entry: str):
             argv += [_CLI_FLAGS[k], str(root / v)]
         return _cli(argv)
     if call == "capture":
-        from hops_graph.capture import read_capture
+        from hops_graph.core.capture import read_capture
 
         return read_capture(root)
     from hops_graph.io import importers as imp
@@ -1434,9 +1442,9 @@ def worker_main(argv: list[str]) -> None:
 
     warnings.simplefilter("ignore")
     t_start = time.perf_counter()
-    import hops_graph.capture  # noqa: F401  - every import before the memory limit
+    import hops_graph.core.capture  # noqa: F401  - every import before the memory limit
     import hops_graph.io.importers  # noqa: F401
-    import hops_graph.bvh  # noqa: F401
+    import hops_graph.io.bvh  # noqa: F401
     import hops_graph.pipeline  # noqa: F401
     import open3d  # noqa: F401
     import scipy.spatial.transform  # noqa: F401

@@ -2,9 +2,9 @@
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from hops_graph.anchors import AnchorConfig, cluster_mean_pose, object_anchors
-from hops_graph.capture import ContactInterval, ObjectLocalizations
-from hops_graph.geometry import make_pose, rotation_angle
+from hops_graph.reference.anchors import AnchorConfig, cluster_mean_pose, object_anchors
+from hops_graph.core.capture import ContactInterval, ObjectLocalizations
+from hops_graph.core.geometry import make_pose, rotation_angle
 
 
 def _noisy(T, n, rng, sigma_m=0.02, sigma_rad=0.01):

@@ -1,4 +1,4 @@
-"""Cross-check: the project's ATE (``hops_graph.metrics.position_rmse``, the ``head_ate_m`` /
+"""Cross-check: the project's ATE (``hops_graph.evaluation.metrics.position_rmse``, the ``head_ate_m`` /
 ``root_ate_m`` definition) equals evo's APE on the translation part, without alignment, RMSE.
 
 Reference: the TUM fr2/desk motion-capture ground truth (``../shared/data/real``); estimate: a
@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hops_graph.geometry import make_pose, rot_z, tum_to_pose
-from hops_graph.metrics import position_rmse
+from hops_graph.core.geometry import make_pose, rot_z, tum_to_pose
+from hops_graph.evaluation.metrics import position_rmse
 from hops_graph.result import write_tum
 from hops_graph.sim.config import ImuConfig
 from hops_graph.sim.sensors import imu_drift

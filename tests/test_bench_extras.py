@@ -14,7 +14,7 @@ NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "compare_solvers.
 
 @pytest.fixture(scope="module")
 def door_solved(tmp_path_factory):
-    from hops_graph.capture import read_capture
+    from hops_graph.core.capture import read_capture
     from hops_graph.pipeline import solve
     from hops_graph.sim import simulate_to_folder
 
@@ -58,7 +58,7 @@ def test_plot_capture_writes_nonempty_pngs(door_solved, tmp_path):
 
 def test_object_angle_is_hinge_rotation():
     from hops_graph.bench.plots import _object_angle
-    from hops_graph.geometry import make_pose, rot_z
+    from hops_graph.core.geometry import make_pose, rot_z
 
     ang = np.deg2rad(np.linspace(0.0, 80.0, 9))
     T = make_pose(rot_z(ang), np.zeros((9, 3)))
@@ -211,7 +211,7 @@ def test_graph_corrects_drift_on_real_head_paths(tmp_path):
 
 
 def test_graph_path_on_a_drifted_circle():
-    from hops_graph.graph_path import bend_path_graph
+    from hops_graph.graph.path import bend_path_graph
 
     rng = np.random.default_rng(0)
     t = np.arange(0, 40.0, 1 / 60.0)

@@ -10,13 +10,13 @@ import pytest
 from scipy import sparse
 from scipy.optimize import linprog
 
-from hops_graph.bending import (BendResult, HOPS_JOINT_GROUPS, PoseBendConfig, _PoseProblem,
+from hops_graph.reference.bending import (BendResult, HOPS_JOINT_GROUPS, PoseBendConfig, _PoseProblem,
                                 _Tape, _loss_grad_exact, _tape_config, adam_torch,
                                 bend_pose, bend_trajectory, bend_trajectory_result,
                                 select_joints, spread_stats, tape_loss)
 from hops_graph.errors import ConfigError
-from hops_graph.kinematics import forward_kinematics
-from hops_graph.skeleton import default_skeleton
+from hops_graph.core.kinematics import forward_kinematics
+from hops_graph.core.skeleton import default_skeleton
 
 
 def straight_walk(n, start=(0.0, 0.0), length=4.0):
@@ -269,7 +269,7 @@ def test_lambda_alias_and_config_echo():
 def test_no_control_points_returns_input(caplog):
     P = straight_walk(30)
     C = np.full_like(P, np.nan)
-    with caplog.at_level(logging.WARNING, logger="hops_graph.bending"):
+    with caplog.at_level(logging.WARNING, logger="hops_graph.reference.bending"):
         for mode in ("authors", "converged"):
             Q = bend_trajectory(P, C, mode)
             assert np.array_equal(Q, P) and Q is not P

@@ -6,7 +6,7 @@ change|, torch.optim.Adam lr 1e-4 for 1000 steps, float64). Skips where torch is
 import numpy as np
 import pytest
 
-from hops_graph.bending import bend_trajectory
+from hops_graph.reference.bending import bend_trajectory
 
 torch = pytest.importorskip("torch")
 

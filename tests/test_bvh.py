@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hops_graph.bvh import BvhMotion, choose_scale, find_roles, read_bvh
+from hops_graph.io.bvh import BvhMotion, choose_scale, find_roles, read_bvh
 from hops_graph.errors import CaptureError, ConfigError
-from hops_graph.geometry import rotvec_to_matrix
-from hops_graph.kinematics import body_fk
+from hops_graph.core.geometry import rotvec_to_matrix
+from hops_graph.core.kinematics import body_fk
 
 CMU = Path(__file__).resolve().parents[1].parent / "shared/data/real/cmu_mocap"
 
@@ -313,7 +313,7 @@ def test_non_root_position_channels_warn_and_use_offsets(tmp_path, caplog):
                          "\t\tCHANNELS 6 Xposition Xrotation Yposition Yrotation Zposition Zrotation")
     text = text.replace("90 90 0   90 0 0\n", "5 90 6 90 7 0   90 0 0\n")
     text = text.replace("0 0 0   0 0 0\n", "5 0 6 0 7 0   0 0 0\n")
-    with caplog.at_level(logging.WARNING, logger="hops_graph.bvh"):
+    with caplog.at_level(logging.WARNING, logger="hops_graph.io.bvh"):
         m = read_bvh(_write(tmp_path, text), scale=1.0, up="z", roles=_roles3())
     assert any("position channels" in r.getMessage() and "(a)" in r.getMessage()
                for r in caplog.records)

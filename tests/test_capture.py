@@ -19,7 +19,7 @@ from hops_graph.outputs import OutputError
 
 from conftest import (BODY_FRAMES, CAMERA_NAN_FRAMES, GT_POINT_FRAMES, OBJECT_NAME,
                       make_tiny_capture, make_tiny_gt_points)
-from hops_graph.capture import (CONFIDENCE_GATE, Hinge, ObjectModel, read_capture, write_capture)
+from hops_graph.core.capture import (CONFIDENCE_GATE, Hinge, ObjectModel, read_capture, write_capture)
 from hops_graph.errors import CaptureError
 
 BOX = f"objects/{OBJECT_NAME}"

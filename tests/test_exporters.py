@@ -19,15 +19,15 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from conftest import OBJECT_NAME, make_tiny_capture
-from hops_graph.bvh import Y_UP_TO_Z_UP, read_bvh
-from hops_graph.capture import (BodyStream, Hinge, ObjectLocalizations, ObjectModel, SceneObject,
+from hops_graph.io.bvh import Y_UP_TO_Z_UP, read_bvh
+from hops_graph.core.capture import (BodyStream, Hinge, ObjectLocalizations, ObjectModel, SceneObject,
                                 read_capture, write_capture)
 from hops_graph.outputs import OutputError
 from hops_graph.errors import CaptureError, ConfigError, HopsError
-from hops_graph.geometry import make_pose, rot_z, rotvec_to_matrix, transform_points, tum_to_pose
+from hops_graph.core.geometry import make_pose, rot_z, rotvec_to_matrix, transform_points, tum_to_pose
 from hops_graph.io import exporters
 from hops_graph.io.bvh_writer import euler_zxy, write_bvh
-from hops_graph.kinematics import forward_kinematics
+from hops_graph.core.kinematics import forward_kinematics
 from hops_graph.result import SolveResult, read_result, write_result
 
 CMU_DIR = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "real" / "cmu_mocap"

@@ -9,7 +9,7 @@ import pytest
 from factors import camera, contact, curvature, floor, hand, hinge, imu, link, objects
 from factors._lie import so3_exp, so3_jr_inv, so3_log, yaw_and_gradient
 from factors.noise import robust
-from hops_graph.lm import levenberg_marquardt
+from hops_graph.graph.lm import levenberg_marquardt
 
 RNG_SEED = 7
 

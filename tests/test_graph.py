@@ -13,16 +13,16 @@ import numpy as np
 import pytest
 
 from hops_graph.bench.corrupt import replace_with_outliers
-from hops_graph.capture import read_capture
+from hops_graph.core.capture import read_capture
 from hops_graph.config import resolve
 from hops_graph.errors import SolverError
-from hops_graph.graph import solve_graph
-from hops_graph.graph_config import GraphConfig
-from hops_graph.graph_problem import build_problem, camera_factors, keyframes, merge_episodes
-from hops_graph.graph_window import FixedLagSmoother, ObjectEstimate, stream
-from hops_graph.lm import LMConfig, levenberg_marquardt
+from hops_graph.graph.batch import solve_graph
+from hops_graph.graph.config import GraphConfig
+from hops_graph.graph.problem import build_problem, camera_factors, keyframes, merge_episodes
+from hops_graph.graph.window import FixedLagSmoother, ObjectEstimate, stream
+from hops_graph.graph.lm import LMConfig, levenberg_marquardt
 from hops_graph.pipeline import solve
-from hops_graph.registration import register
+from hops_graph.reference.registration import register
 
 KEYS = ("head_ate_m", "e_obj_cm", "contact_gap_cm", "mpjpe_cm")
 
@@ -141,7 +141,7 @@ def test_window_latency_is_the_lag(drag_chair):
                                         "window.warmup_head_camera_sigma_m=1", "window.interaction_max_lag_s=0"])
     reg = register(cap, cfg.registration)
     p = build_problem(cap, cfg, reg)
-    import hops_graph.graph_window as gw
+    import hops_graph.graph.window as gw
 
     added = []
     orig = gw.FixedLagSmoother.add
@@ -220,7 +220,7 @@ def test_keyframes_hold_contact_ends_and_the_last_frame():
 def test_overlapping_contacts_form_one_episode(drag_chair):
     cap = read_capture(drag_chair)
     c = cap.contacts[0]
-    from hops_graph.capture import ContactInterval
+    from hops_graph.core.capture import ContactInterval
 
     cap2 = replace(cap, contacts=[ContactInterval(c.object, c.start, c.end - 1.0, "left"),
                                   ContactInterval(c.object, c.start + 0.5, c.end, "right")])

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hops_graph.capture import read_capture
+from hops_graph.core.capture import read_capture
 from hops_graph.errors import CaptureError, ConfigError
-from hops_graph.kinematics import body_fk
+from hops_graph.core.kinematics import body_fk
 from hops_graph.sim import simulate_to_folder
 from hops_graph.sim.head_truth import build_head_truth, parse_truth_spec, read_tum_trajectory
 from hops_graph.sim.scenarios import ScenarioConfig
@@ -46,7 +46,7 @@ def test_aria_head_truth_is_the_recording(tmp_path):
     head = x[:, cap.role_index("head")]
     # the recorded path, shifted: the same shape (distances between frames) as the recording
     from hops_graph.sim.head_truth import read_aria_trajectory
-    from hops_graph.geometry import interpolate_poses
+    from hops_graph.core.geometry import interpolate_poses
 
     t_src, T_src, _ = read_aria_trajectory(ARIA)
     rec = interpolate_poses(t_src - t_src[0], T_src, cap.body.t, outside="clip")[:, :3, 3]
@@ -67,7 +67,7 @@ def test_tum_capture_runs_through_the_graph(tmp_path):
     ih = cap.role_index("head")
     # the head's orientation is the recording's: its forward axis is the camera's optical axis
     t_src, T_src = read_tum_trajectory(TUM)
-    from hops_graph.geometry import interpolate_poses
+    from hops_graph.core.geometry import interpolate_poses
 
     T_rec = interpolate_poses(t_src - t_src[0], T_src, cap.body.t, outside="clip")
     cosang = np.einsum("ni,ni->n", R[:, ih, :, 0], T_rec[:, :3, 2])

@@ -8,15 +8,15 @@ import sys
 import numpy as np
 import pytest
 
-from hops_graph.capture import BodyStream, read_capture
+from hops_graph.core.capture import BodyStream, read_capture
 from hops_graph.errors import SolverError
-from hops_graph.geometry import make_pose, rot_z, yaw_of
-from hops_graph.hops import (HopsConfig, apply_xy_correction, arm_chain_joints, body_in_world,
+from hops_graph.core.geometry import make_pose, rot_z, yaw_of
+from hops_graph.reference.hops import (HopsConfig, apply_xy_correction, arm_chain_joints, body_in_world,
                              interpolate_poses_linear, interval_frames, project_on_hinge_circle,
                              relocate_hands, solve_reference)
-from hops_graph.kinematics import body_fk
+from hops_graph.core.kinematics import body_fk
 from hops_graph.pipeline import solve
-from hops_graph.skeleton import default_skeleton
+from hops_graph.core.skeleton import default_skeleton
 
 
 def _body(n=50):
@@ -41,7 +41,7 @@ def test_xy_correction_applies_shift_and_heading_change():
     new = old @ rot_z(0.3)[:2, :2].T + [1.0, 0.5]
     out = apply_xy_correction(b, old, new)
     assert np.allclose(out.root_translation[:, :2], b.root_translation[:, :2] + new - old)
-    from hops_graph.geometry import rotvec_to_matrix
+    from hops_graph.core.geometry import rotvec_to_matrix
     dyaw = yaw_of(rotvec_to_matrix(out.local_rotvec[:, 0])) - yaw_of(rotvec_to_matrix(b.local_rotvec[:, 0]))
     assert np.allclose(dyaw, 0.3, atol=1e-9)
     assert np.allclose(out.local_rotvec[:, 1:], b.local_rotvec[:, 1:])
@@ -64,7 +64,7 @@ def test_small_geometric_steps():
     assert np.allclose(T[2, :3, 3], [1, 0, 0]) and np.isclose(yaw_of(T[2, :3, :3]), np.pi / 4)
     p = project_on_hinge_circle(np.array([[3.0, 0, 1.0], [0.0, 0.5, 0.2]]), np.zeros(3), np.array([0, 0, 1.0]), 1.0)
     assert np.allclose(np.linalg.norm(p[:, :2], axis=1), 1.0) and np.allclose(p[:, 2], [1.0, 0.2])
-    from hops_graph.capture import ContactInterval
+    from hops_graph.core.capture import ContactInterval
     t = np.arange(100) / 10.0
     assert interval_frames(t, ContactInterval("o", 1.05, 2.0, "both")) == (11, 20)
     sk = default_skeleton()

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from hops_graph.capture import read_capture
+from hops_graph.core.capture import read_capture
 from hops_graph.errors import CaptureError, ConfigError, HopsError
 from hops_graph.io import importers as imp
 from hops_graph.io.safe_pickle import load_pickle
-from hops_graph.skeleton import SMPL_JOINT_NAMES, default_skeleton
+from hops_graph.core.skeleton import SMPL_JOINT_NAMES, default_skeleton
 
 REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real"
 ARIA = REAL / "aria_mps_sample"

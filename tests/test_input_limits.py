@@ -24,8 +24,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from hops_graph import config as cfgmod
-from hops_graph.bvh import read_bvh
-from hops_graph.capture import read_capture
+from hops_graph.io.bvh import read_bvh
+from hops_graph.core.capture import read_capture
 from hops_graph.cli import main
 from hops_graph.errors import CaptureError, ConfigError, HopsError
 from hops_graph.io import importers as imp

@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hops_graph.capture import BodyStream
-from hops_graph.kinematics import (body_fk, forward_kinematics, forward_kinematics_matrices,
+from hops_graph.core.capture import BodyStream
+from hops_graph.core.kinematics import (body_fk, forward_kinematics, forward_kinematics_matrices,
                                    joint_poses)
 
 Q = np.pi / 2  # 90 degrees

@@ -4,7 +4,7 @@ import gtsam
 import numpy as np
 import pytest
 
-from hops_graph.lm import LMConfig, levenberg_marquardt
+from hops_graph.graph.lm import LMConfig, levenberg_marquardt
 
 
 def test_priors_and_between_give_one_third_and_five_thirds():

@@ -7,13 +7,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from hops_graph.capture import (BodyStream, CameraStream, Capture, ContactInterval, GroundTruth,
+from hops_graph.core.capture import (BodyStream, CameraStream, Capture, ContactInterval, GroundTruth,
                                 Calibration, Hinge, Meta, ObjectLocalizations, ObjectModel,
                                 SceneObject)
 from hops_graph.errors import SolverError
-from hops_graph.geometry import make_pose, rot_z, transform_points
-from hops_graph.kinematics import forward_kinematics
-from hops_graph.metrics import (MetricsConfig, drag_violation, evaluate, frame_stride,
+from hops_graph.core.geometry import make_pose, rot_z, transform_points
+from hops_graph.core.kinematics import forward_kinematics
+from hops_graph.evaluation.metrics import (MetricsConfig, drag_violation, evaluate, frame_stride,
                                 hinge_violation, mean_jerk, object_chamfer, one_sided_chamfer,
                                 position_rmse)
 from hops_graph.result import SolveResult

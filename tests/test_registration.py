@@ -10,10 +10,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from hops_graph import config as cfgmod
-from hops_graph import registration as reg
-from hops_graph.capture import BodyStream, Calibration, CameraStream, Capture, Meta
+from hops_graph.reference import registration as reg
+from hops_graph.core.capture import BodyStream, Calibration, CameraStream, Capture, Meta
 from hops_graph.errors import ConfigError, SolverError
-from hops_graph.geometry import invert_pose, make_pose, rot_z, rotation_angle
+from hops_graph.core.geometry import invert_pose, make_pose, rot_z, rotation_angle
 
 BODY_HZ, CAM_HZ = 60.0, 30.0
 YAW_TRUE, T_TRUE = 0.7, np.array([3.2, -1.5, 0.0])

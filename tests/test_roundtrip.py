@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hops_graph.capture import read_capture
+from hops_graph.core.capture import read_capture
 from hops_graph.io.exporters import export_result
 from hops_graph.io.importers import import_capture
-from hops_graph.kinematics import body_fk
+from hops_graph.core.kinematics import body_fk
 from hops_graph.pipeline import run_to_folder
 from hops_graph.result import read_result
 
@@ -43,7 +43,7 @@ def test_bvh_and_tum_export_then_import(result, tmp_path):
     # and a second round (import, export, import) changes nothing
     res2_dir = tmp_path / "ex2"
     from hops_graph.io.bvh_writer import write_bvh
-    from hops_graph.bvh import read_bvh
+    from hops_graph.io.bvh import read_bvh
 
     res2_dir.mkdir()
     write_bvh(res2_dir / "again.bvh", cap.body)
@@ -70,7 +70,7 @@ def test_ireplica_export_then_import(result, drag_chair, tmp_path):
     _rot_close(loc.T_world_object[:, :3, :3], res.objects["chair"][:, :3, :3])
     np.testing.assert_allclose(loc.T_world_object[:, :3, 3], res.objects["chair"][:, :3, 3], atol=1e-9)
     # the body's pose (local rotations and root) survives the SMPL parameterization
-    from hops_graph.geometry import rotvec_to_matrix
+    from hops_graph.core.geometry import rotvec_to_matrix
 
     _rot_close(rotvec_to_matrix(cap.body.local_rotvec), rotvec_to_matrix(res.body.local_rotvec))
     np.testing.assert_allclose(cap.body.root_translation, res.body.root_translation, atol=1e-9)

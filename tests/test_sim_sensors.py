@@ -12,15 +12,15 @@ import pytest
 from scipy import stats
 from scipy.spatial.transform import Rotation
 
-from hops_graph.capture import ContactInterval, Hinge, ObjectModel, read_capture, write_capture
-from hops_graph.geometry import invert_pose, make_pose, rotvec_to_matrix, transform_points
-from hops_graph.kinematics import forward_kinematics
+from hops_graph.core.capture import ContactInterval, Hinge, ObjectModel, read_capture, write_capture
+from hops_graph.core.geometry import invert_pose, make_pose, rotvec_to_matrix, transform_points
+from hops_graph.core.kinematics import forward_kinematics
 from hops_graph.sim.config import (CameraConfig, ContactConfig, ImuConfig, ObjectLocConfig, PointsConfig,
                                    SensorConfig)
 from hops_graph.sim.sensors import (imu_drift, interpolate_poses, simulate_camera, simulate_contacts,
                                     simulate_imu, simulate_sensors)
 from hops_graph.sim.truth import ContactTruth, ObjectTruth, Truth
-from hops_graph.skeleton import PELVIS_HEIGHT, default_skeleton
+from hops_graph.core.skeleton import PELVIS_HEIGHT, default_skeleton
 
 RATE = 60.0
 RADIUS = 3.0      # m, the walked circle
@@ -368,7 +368,7 @@ def test_blank_episodes_fail_short_runs(truth):
     cfg = CameraConfig(blank_rate_per_min=6.0, blank_min_s=0.5, blank_max_s=1.0)
     t_body = truth.t
     T_wh = _head_poses(truth)
-    from hops_graph.capture import Calibration
+    from hops_graph.core.capture import Calibration
     calib = Calibration(make_pose(np.eye(3), np.zeros(3)), make_pose(np.eye(3), np.zeros(3)), 0.1)
     cam, _ = simulate_camera(t_body, T_wh, calib, {}, np.random.default_rng(0), cfg)
     assert not cam.occluded.any()

@@ -14,14 +14,14 @@ import numpy as np
 import pytest
 
 from hops_graph.errors import ConfigError
-from hops_graph.geometry import rotation_angle, transform_points, yaw_of
-from hops_graph.kinematics import forward_kinematics
+from hops_graph.core.geometry import rotation_angle, transform_points, yaw_of
+from hops_graph.core.kinematics import forward_kinematics
 from hops_graph.sim.motion import (Path2D, arm_chain, correct_arm_ik, ease, posture_shoulders,
                                    two_bone_ik, walk_timing)
 from hops_graph.sim.scenarios import (DEFAULT_SCENARIO, SCENARIOS, ScenarioConfig, build_truth,
                                       contact_errors)
 from hops_graph.sim.scene import ClearanceMap, default_flat
-from hops_graph.skeleton import default_skeleton
+from hops_graph.core.skeleton import default_skeleton
 
 CMU = Path(__file__).resolve().parents[1].parent / "shared/data/real/cmu_mocap"
 #: long-walk is built shorter in most tests (the default length is checked once).
@@ -280,7 +280,7 @@ def test_correct_arm_ik_is_identity_at_the_original_wrist():
     chain = arm_chain(sk.parents, sk.offsets, sk.index("right_wrist"))
     rng = np.random.default_rng(1)
     n = 50
-    from hops_graph.geometry import rotvec_to_matrix
+    from hops_graph.core.geometry import rotvec_to_matrix
 
     R_sh = rotvec_to_matrix(rng.normal(scale=0.6, size=(n, 3)))
     R_el = rotvec_to_matrix(np.column_stack([np.zeros(n), np.zeros(n), rng.uniform(0.3, 1.5, n)]))

@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hops_graph.kinematics import forward_kinematics
-from hops_graph.skeleton import DEFAULT_ROLES, PELVIS_HEIGHT, default_skeleton
+from hops_graph.core.kinematics import forward_kinematics
+from hops_graph.core.skeleton import DEFAULT_ROLES, PELVIS_HEIGHT, default_skeleton
 
 # SMPL's joint order and kinematic tree, written out independently of the module.
 SMPL_NAMES = [

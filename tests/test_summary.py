@@ -6,8 +6,8 @@ import pytest
 
 from conftest import (BODY_FRAMES, CAMERA_FRAMES, CAMERA_LOW_FRAMES, CAMERA_NAN_FRAMES, CAMERA_T0,
                       GT_POINT_FRAMES, OBJECT_LOCALIZATIONS, OBJECT_NAME, make_tiny_capture)
-from hops_graph.capture import ContactInterval, Hinge, read_capture
-from hops_graph.summary import MAX_LISTED, format_summary, summarize_capture
+from hops_graph.core.capture import ContactInterval, Hinge, read_capture
+from hops_graph.core.summary import MAX_LISTED, format_summary, summarize_capture
 
 
 @pytest.fixture
@@ -135,7 +135,7 @@ def test_disjoint_clocks_warn_in_the_summary_and_the_log(caplog):
     """An imported Aria capture: the camera clock starts at 149.2 s, the body covers 0 to 2 s."""
     cap = make_tiny_capture(gt=False, calib=False)
     cap.camera.t = cap.camera.t - CAMERA_T0 + 149.2
-    with caplog.at_level("WARNING", logger="hops_graph.summary"):
+    with caplog.at_level("WARNING", logger="hops_graph.core.summary"):
         s = summarize_capture(cap)
     assert s.clocks_disjoint and s.overlap_s == 0.0 and not s.offset_known
     text = format_summary(s)

@@ -1,8 +1,8 @@
 """Object tracking from the hands: planted motions are recovered."""
 import numpy as np
 
-from hops_graph.geometry import make_pose, rot_z, transform_points, yaw_of
-from hops_graph.tracking import (hinge_angles, track_drag_one_hand, track_drag_two_hands,
+from hops_graph.core.geometry import make_pose, rot_z, transform_points, yaw_of
+from hops_graph.reference.tracking import (hinge_angles, track_drag_one_hand, track_drag_two_hands,
                                  track_hinge, track_object)
 
 

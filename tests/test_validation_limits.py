@@ -19,7 +19,7 @@ import pytest
 
 from conftest import BODY_FRAMES, OBJECT_NAME
 from hops_graph import limits
-from hops_graph.capture import read_capture
+from hops_graph.core.capture import read_capture
 from hops_graph.cli import main
 from hops_graph.errors import CaptureError
 
@@ -120,7 +120,7 @@ def test_npz_declared_size_beyond_limit(tiny_capture, monkeypatch):
 
 BOMB_CHILD = textwrap.dedent("""
     import resource, sys
-    from hops_graph.capture import _load_npz
+    from hops_graph.core.capture import _load_npz
     from hops_graph.errors import CaptureError
     from pathlib import Path
     vm = [int(l.split()[1]) * 1024 for l in open("/proc/self/status") if l.startswith("VmSize")][0]
@@ -315,7 +315,7 @@ def test_calib_translation_beyond_range(tiny_capture):
 
 
 def test_scene_point_beyond_range(tiny_capture):
-    from hops_graph.capture import _write_ply
+    from hops_graph.core.capture import _write_ply
 
     pts = np.zeros((5, 3))
     pts[3, 2] = 5e4
@@ -433,7 +433,7 @@ def _no_contacts(folder: Path) -> Path:
 
 
 def _drop_factors_on(monkeypatch, key: int) -> None:
-    import hops_graph.graph as g
+    import hops_graph.graph.batch as g
 
     real = g.whole_graph
     monkeypatch.setattr(g, "whole_graph",
@@ -443,10 +443,10 @@ def _drop_factors_on(monkeypatch, key: int) -> None:
 def test_gtsam_indeterminate_system_becomes_a_solver_error(tiny_capture, monkeypatch, capsys, tmp_path):
     """A real GTSAM failure: the root pose at keyframe 3 without any factor, LM without damping."""
     from hops_graph.errors import SolverError
-    from hops_graph.graph import solve_graph
-    from hops_graph.graph_config import GraphConfig
-    from hops_graph.graph_problem import symbol
-    from hops_graph.lm import LMConfig
+    from hops_graph.graph.batch import solve_graph
+    from hops_graph.graph.config import GraphConfig
+    from hops_graph.graph.problem import symbol
+    from hops_graph.graph.lm import LMConfig
 
     _no_contacts(tiny_capture)
     _drop_factors_on(monkeypatch, symbol("r", 3))
@@ -464,9 +464,9 @@ def test_gtsam_indeterminate_system_becomes_a_solver_error(tiny_capture, monkeyp
 
 
 def test_gtsam_failure_in_a_window_update(tiny_capture, monkeypatch):
-    import hops_graph.graph_window as gw
+    import hops_graph.graph.window as gw
     from hops_graph.errors import SolverError
-    from hops_graph.graph_config import GraphConfig
+    from hops_graph.graph.config import GraphConfig
 
     _no_contacts(tiny_capture)
 
@@ -484,9 +484,9 @@ def test_gtsam_failure_in_a_window_update(tiny_capture, monkeypatch):
 
 
 def test_other_gtsam_errors_name_the_stage(tiny_capture, monkeypatch):
-    import hops_graph.graph as g
+    import hops_graph.graph.batch as g
     from hops_graph.errors import SolverError
-    from hops_graph.graph_config import GraphConfig
+    from hops_graph.graph.config import GraphConfig
 
     _no_contacts(tiny_capture)
 
@@ -500,7 +500,7 @@ def test_other_gtsam_errors_name_the_stage(tiny_capture, monkeypatch):
 
 
 def test_linalg_error_in_the_reference_solver_names_the_step(tiny_capture, monkeypatch):
-    import hops_graph.hops as h
+    import hops_graph.reference.hops as h
     from hops_graph.errors import SolverError
 
     def singular(*a, **k):
@@ -514,8 +514,8 @@ def test_linalg_error_in_the_reference_solver_names_the_step(tiny_capture, monke
 def test_graph_refuses_a_hand_without_an_arm_before_solving(tiny_capture):
     """The tiny skeleton's wrists hang off the pelvis: no shoulder-elbow chain for the IK."""
     from hops_graph.errors import SolverError
-    from hops_graph.graph import solve_graph
-    from hops_graph.graph_config import GraphConfig
+    from hops_graph.graph.batch import solve_graph
+    from hops_graph.graph.config import GraphConfig
 
     with pytest.raises(SolverError, match="the left hand joint 'left_wrist' has no arm of two bones"):
         solve_graph(read_capture(tiny_capture), GraphConfig())
@@ -532,7 +532,7 @@ def test_run_without_camera_npz_says_so(tiny_capture, capsys, tmp_path, solver):
 
 def test_camera_without_gated_localization_keeps_its_message(tiny_capture):
     from hops_graph.errors import SolverError
-    from hops_graph.hops import HopsConfig, solve_reference
+    from hops_graph.reference.hops import HopsConfig, solve_reference
 
     cap = read_capture(tiny_capture)
     cap.camera.confidence[:] = np.minimum(cap.camera.confidence, 0.3)
@@ -542,8 +542,8 @@ def test_camera_without_gated_localization_keeps_its_message(tiny_capture):
 
 # ----------------------------------------------------------------------------- 11. progress
 def test_graph_logs_stages_and_lm_iterations_at_info(tiny_capture, caplog):
-    from hops_graph.graph import solve_graph
-    from hops_graph.graph_config import GraphConfig
+    from hops_graph.graph.batch import solve_graph
+    from hops_graph.graph.config import GraphConfig
 
     _no_contacts(tiny_capture)
     with caplog.at_level("INFO", logger="hops_graph"):
@@ -558,8 +558,8 @@ def test_graph_logs_stages_and_lm_iterations_at_info(tiny_capture, caplog):
 
 
 def test_window_logs_progress_at_info(tiny_capture, caplog):
-    from hops_graph.graph_config import GraphConfig
-    from hops_graph.graph_window import solve_window
+    from hops_graph.graph.config import GraphConfig
+    from hops_graph.graph.window import solve_window
 
     _no_contacts(tiny_capture)
     cfg = GraphConfig()
@@ -573,7 +573,7 @@ def test_window_logs_progress_at_info(tiny_capture, caplog):
 
 
 def test_reference_logs_one_line_per_step(tiny_capture, caplog):
-    from hops_graph.hops import HopsConfig, solve_reference
+    from hops_graph.reference.hops import HopsConfig, solve_reference
 
     with caplog.at_level("INFO", logger="hops_graph"):
         solve_reference(read_capture(tiny_capture), HopsConfig(), "hps")
@@ -585,7 +585,7 @@ def test_reference_logs_one_line_per_step(tiny_capture, caplog):
 
 # ----------------------------------------------------------------------------- 12. F_tr cap
 def test_ftr_cap_is_reported_once_per_solve(tiny_capture, caplog):
-    from hops_graph.hops import HopsConfig, solve_reference
+    from hops_graph.reference.hops import HopsConfig, solve_reference
 
     cfg = HopsConfig()
     cfg = replace(cfg, head_tape=replace(cfg.head_tape, iterations=2))
@@ -600,7 +600,7 @@ def test_ftr_cap_is_reported_once_per_solve(tiny_capture, caplog):
 
 
 def test_ftr_result_reports_its_last_step():
-    from hops_graph.bending import bend_trajectory_result
+    from hops_graph.reference.bending import bend_trajectory_result
 
     t = np.linspace(0, 10, 200)
     P = np.column_stack([t, np.zeros_like(t)])

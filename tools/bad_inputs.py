@@ -358,7 +358,7 @@ def ireplica(folder: Path) -> tuple[Path, Path, Path]:
 # ----------------------------------------------------------------------------- the cases
 def build_cases(work: Path, heavy: bool) -> list[Case]:
     from conftest import OBJECT_NAME, make_tiny_capture, make_tiny_gt_points
-    from hops_graph.capture import write_capture
+    from hops_graph.core.capture import write_capture
 
     src = work / "src"
     src.mkdir()

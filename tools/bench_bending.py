@@ -1,4 +1,4 @@
-"""Time F_tr (hops_graph.bending) in authors and converged mode on paths of 1k-54k points.
+"""Time F_tr (hops_graph.reference.bending) in authors and converged mode on paths of 1k-54k points.
 
 Scenarios (synthetic, seeded): ``one-control``: a curved walk with one control point 40 cm to the
 side at 3/4 of the path (HOPS' contact-start call); ``camera``: the same walk with a heading drift,
@@ -51,7 +51,7 @@ def scenario(name: str, n: int, seed: int = 0):
 def run(sizes, scenarios, modes, repeat):
     # the checkout this script sits in, ahead of whatever copy is installed
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from hops_graph.bending import bend_trajectory_result
+    from hops_graph.reference.bending import bend_trajectory_result
 
     rows = []
     for sc in scenarios:

@@ -1,4 +1,4 @@
-"""Scaling of the Python-driven LM loop (hops_graph.lm) with Python CustomFactors.
+"""Scaling of the Python-driven LM loop (hops_graph.graph.lm) with Python CustomFactors.
 
 A chain of N Pose3 variables with one C++ between factor and one Python custom factor (a
 translation prior) per frame, solved to convergence; writes time per frame for each N.
@@ -16,7 +16,7 @@ from pathlib import Path
 import gtsam
 import numpy as np
 
-from hops_graph.lm import levenberg_marquardt
+from hops_graph.graph.lm import levenberg_marquardt
 
 
 def chain(n: int, seed: int = 0):

@@ -20,7 +20,7 @@ from pathlib import Path
 
 def _one(folder: str, name: str, solver: str, share: float, seed: int) -> dict:
     from hops_graph.bench.corrupt import replace_with_outliers
-    from hops_graph.capture import read_capture
+    from hops_graph.core.capture import read_capture
     from hops_graph.pipeline import solve
 
     cap = read_capture(folder)

@@ -20,7 +20,7 @@ MEASURES = ("head_ate_m", "root_ate_m", "mpjpe_cm", "e_obj_cm", "contact_gap_cm"
 
 
 def main() -> int:
-    from hops_graph.capture import read_capture
+    from hops_graph.core.capture import read_capture
     from hops_graph.pipeline import resolve_solver_config, solve
     from hops_graph.sim import SCENARIOS, simulate_to_folder
 

@@ -29,7 +29,7 @@ MEASURES = ("head_ate_m", "e_obj_cm", "contact_gap_cm")
 
 def _one(scenario: str, seed: int, variant: str, solvers: tuple[str, ...], cache: str) -> list[dict]:
     from hops_graph import config as cfgmod
-    from hops_graph.capture import read_capture
+    from hops_graph.core.capture import read_capture
     from hops_graph.pipeline import solve
     from hops_graph.sim import SimConfig, simulate_to_folder
 

@@ -18,9 +18,9 @@ from pathlib import Path
 
 
 def main() -> int:
-    from hops_graph.capture import read_capture
+    from hops_graph.core.capture import read_capture
     from hops_graph.sim import SCENARIOS, simulate
-    from hops_graph.capture import write_capture
+    from hops_graph.core.capture import write_capture
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="benchmarks/sim.json")

@@ -12,7 +12,7 @@ from dataclasses import replace
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..capture import Capture
+from ..core.capture import Capture
 
 
 def replace_with_outliers(capture: Capture, share: float, seed: int = 0, min_m: float = 1.0,

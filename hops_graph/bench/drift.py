@@ -20,13 +20,13 @@ at 30 Hz (every second body frame), failed with ``fail_rate``; inliers are the t
 ``noise_m`` Gaussian noise per axis, a fraction ``outlier_rate`` are outliers 1-3 m off in a
 random direction. Each gets a match confidence (inliers uniform in [0.35, 1], outliers in
 [0, 0.6]) and the method's gate keeps those with ``s_t >= 0.5`` (method step 4,
-:data:`hops_graph.capture.CONFIDENCE_GATE`): most outliers are rejected, about one in six
+:data:`hops_graph.core.capture.CONFIDENCE_GATE`): most outliers are rejected, about one in six
 passes, and some inliers are dropped.
 
 Methods (:data:`BENDING_METHODS`, name -> ``function(points_xy (N,2), control_xy (N,2) with NaN
 rows) -> bent_xy (N,2)``; :func:`register_method` adds one):
 
-- ``ftr-authors``: :func:`~hops_graph.bending.bend_trajectory` ``mode="authors"`` with the
+- ``ftr-authors``: :func:`~hops_graph.reference.bending.bend_trajectory` ``mode="authors"`` with the
   authors' defaults (Adam, lr 1e-4, 1000 steps, lambda 1e3, tape anchored at the world origin);
 - ``ftr-converged``: the same energy run to convergence (``mode="converged"``) with
   ``lam=10`` and an iteration cap of 1000 Gauss-Newton steps. The regulariser is a *mean* over
@@ -34,7 +34,7 @@ rows) -> bent_xy (N,2)``; :func:`register_method` adds one):
   authors' budget ends, 0.21 m); lambda 10 lets the tape follow the camera through the drift
   while the unsquared distance term keeps the passing outliers from dragging it. Measured: TUM
   converges in 574 steps (4 s at 5962 points), Aria in well under 100; the cap only guards.
-- ``graph``: the factor graph's head path alone (:func:`hops_graph.graph_path.bend_path_graph`):
+- ``graph``: the factor graph's head path alone (:func:`hops_graph.graph.path.bend_path_graph`):
   IMU and curvature factors along the drifting path, a robust position prior per control point,
   Huber then Cauchy, with the graph's default noise models.
 
@@ -57,7 +57,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..capture import CONFIDENCE_GATE
+from ..core.capture import CONFIDENCE_GATE
 from ..errors import ConfigError
 from ..sim.config import ImuConfig
 from ..sim.sensors import imu_drift
@@ -94,19 +94,19 @@ class ControlConfig:
 
 # ----------------------------------------------------------------------------- methods
 def _ftr_authors(points_xy: np.ndarray, control_xy: np.ndarray) -> np.ndarray:
-    from ..bending import bend_trajectory
+    from ..reference.bending import bend_trajectory
 
     return bend_trajectory(points_xy, control_xy, mode="authors")
 
 
 def _ftr_converged(points_xy: np.ndarray, control_xy: np.ndarray) -> np.ndarray:
-    from ..bending import bend_trajectory
+    from ..reference.bending import bend_trajectory
 
     return bend_trajectory(points_xy, control_xy, mode="converged", lam=10.0, iterations=1000)
 
 
 def _graph(points_xy: np.ndarray, control_xy: np.ndarray) -> np.ndarray:
-    from ..graph_path import bend_path_graph
+    from ..graph.path import bend_path_graph
 
     return bend_path_graph(points_xy, control_xy)
 

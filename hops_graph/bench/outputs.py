@@ -4,7 +4,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from ..capture import read_capture
+from ..core.capture import read_capture
 from ..result import read_result
 from .runner import BenchResult
 from .suite import ensure_capture

@@ -7,13 +7,13 @@ and writes, into ``out_dir``, files named ``<capture>_<what>.png``:
 - ``position_error``: head and object-origin position error (m) over time;
 - ``contact_gap``: ``||hand - T_world_object p_object_contact||`` (cm) over the frames of each
   contact interval, with ``p_object_contact`` where the true hand held the true object (the
-  definition of ``contact_gap_cm`` in :mod:`hops_graph.metrics`, whose functions are reused);
+  definition of ``contact_gap_cm`` in :mod:`hops_graph.evaluation.metrics`, whose functions are reused);
 - ``object_angle``: hinge objects: the rotation about the hinge axis relative to the first
   frame (the door angle, deg); other objects: yaw (deg).
 
 The truth comes from ``capture.gt`` (plots that need it are left out, with a log line, when the
-capture has none); positions from forward kinematics (:mod:`hops_graph.kinematics`). The
-result must hold the capture's body frames, as :func:`hops_graph.metrics.evaluate` requires.
+capture has none); positions from forward kinematics (:mod:`hops_graph.core.kinematics`). The
+result must hold the capture's body frames, as :func:`hops_graph.evaluation.metrics.evaluate` requires.
 
 Readability: every figure's title names the capture and the measure; each solver has its own
 colour, dash pattern and marker (:func:`solver_styles`) and the solvers are drawn widest first,
@@ -29,10 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..capture import Capture
-from ..geometry import matrix_to_rotvec, yaw_of
-from ..kinematics import body_fk
-from ..metrics import contact_gaps, contact_point_in_object
+from ..core.capture import Capture
+from ..core.geometry import matrix_to_rotvec, yaw_of
+from ..core.kinematics import body_fk
+from ..evaluation.metrics import contact_gaps, contact_point_in_object
 from ..result import SolveResult
 
 log = logging.getLogger(__name__)

@@ -1,7 +1,7 @@
 """Route the bench's ``--set KEY=VALUE`` overrides to the solvers whose config has the key.
 
 The solvers of a bench have different configs (the reference solvers a
-:class:`~hops_graph.hops.HopsConfig`, the graph solvers a ``GraphConfig``), so one override rarely
+:class:`~hops_graph.reference.hops.HopsConfig`, the graph solvers a ``GraphConfig``), so one override rarely
 fits all of them. The rule (:func:`route_sets`):
 
 - ``SOLVER.KEY=VALUE``, where ``SOLVER`` is a solver name (``graph.camera.kernel=huber``,

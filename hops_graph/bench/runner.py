@@ -166,12 +166,12 @@ def _failure_message(e: BaseException) -> str:
 
 def solve_one(capture, capture_name: str, solver: str, sets: Iterable[str] = (),
               result_dir: str | Path | None = None) -> RunRecord:
-    """Solve one capture (a :class:`~hops_graph.capture.Capture` or its folder) with ``solver``.
+    """Solve one capture (a :class:`~hops_graph.core.capture.Capture` or its folder) with ``solver``.
 
     Never raises for a fault of the solver, the capture or the config: any exception becomes a
     ``failed`` record with its message. Writes the result folder ``result_dir`` when given.
     """
-    from ..capture import Capture, read_capture
+    from ..core.capture import Capture, read_capture
     from ..pipeline import resolve_solver_config, solve
 
     rec = RunRecord(solver=solver, capture=capture_name, status="failed")
@@ -218,7 +218,7 @@ def _init_worker(registry: dict) -> None:
 
 def _solve_task(folder: str, capture_name: str, solver: str, sets: tuple[str, ...],
                 result_dir: str) -> RunRecord:
-    from ..capture import read_capture
+    from ..core.capture import read_capture
 
     try:
         if _WORKER_CAPTURE.get("folder") != folder:  # keep the last capture read: pairs come in order
@@ -287,7 +287,7 @@ def _capture_failed(spec: CaptureSpec, solvers: tuple[str, ...], e: BaseExceptio
 
 
 def _run_serial(specs, solvers, cache, results_dir, sets, progress) -> list[RunRecord]:
-    from ..capture import read_capture
+    from ..core.capture import read_capture
 
     records = []
     for spec in specs:

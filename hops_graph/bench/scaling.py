@@ -46,7 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..capture import CameraStream, Capture, GroundTruth, ObjectLocalizations
+from ..core.capture import CameraStream, Capture, GroundTruth, ObjectLocalizations
 from ..errors import ConfigError
 
 log = logging.getLogger(__name__)
@@ -62,7 +62,7 @@ CSV_FIELDS = ("solver", "frames", "duration_s", "repeats", "status", "runtime_s"
 
 _CHILD = """
 import json, resource, sys, time
-from hops_graph.capture import read_capture
+from hops_graph.core.capture import read_capture
 from hops_graph.solvers import get_solver
 
 def peak_kb():
@@ -128,7 +128,7 @@ def make_captures(out_dir: Path, frames: tuple[int, ...], seed: int = 0) -> dict
     Folders already holding the same spec digest (same length, walk duration and seed) are
     reused; when all are, nothing is simulated.
     """
-    from ..capture import write_capture
+    from ..core.capture import write_capture
     from ..outputs import OutputError
     from ..sim import SimConfig, simulate
     from ..sim.scenarios import ScenarioConfig

@@ -1,6 +1,6 @@
-"""BVH writer: a :class:`~hops_graph.capture.BodyStream` as a Biovision Hierarchy file.
+"""BVH writer: a :class:`~hops_graph.core.capture.BodyStream` as a Biovision Hierarchy file.
 
-:func:`write_bvh` is the inverse of :func:`hops_graph.bvh.read_bvh` (read the file back with
+:func:`write_bvh` is the inverse of :func:`hops_graph.io.bvh.read_bvh` (read the file back with
 ``read_bvh(path, scale=1 / scale, up=up)`` to get the same motion). The file opens in Blender
 (its BVH importer expects y up, the default here) and in game engines.
 
@@ -18,7 +18,7 @@ Conventions of the written file:
   Ry(c)`` (scipy's ``Rotation.from_euler("ZXY", [a, b, c], degrees=True)``), with ``b`` in
   [-90, 90] degrees and ``a``, ``c`` in (-180, 180].
 - **Axes.** ``up="y"`` writes y-up files: a vector ``v`` of our z-up world becomes ``C.T @ v``
-  and a rotation ``R`` becomes ``C.T @ R @ C``, with ``C`` = :data:`hops_graph.bvh.Y_UP_TO_Z_UP`
+  and a rotation ``R`` becomes ``C.T @ R @ C``, with ``C`` = :data:`hops_graph.io.bvh.Y_UP_TO_Z_UP`
   (the exact inverse of the reader's conversion). ``up="z"`` keeps our axes.
 - **Time.** ``Frame Time`` is the median of ``diff(t)`` (s); BVH frames are evenly spaced, so
   uneven body times are logged as a warning.
@@ -35,10 +35,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bvh import Y_UP_TO_Z_UP
-from ..capture import BodyStream
+from .bvh import Y_UP_TO_Z_UP
+from ..core.capture import BodyStream
 from ..errors import ConfigError
-from ..geometry import rotvec_to_matrix
+from ..core.geometry import rotvec_to_matrix
 
 log = logging.getLogger(__name__)
 
@@ -123,7 +123,7 @@ def write_bvh(path: str | Path, body: BodyStream, up: str = "y", scale: float = 
     """Write ``body`` (metres, radians, our z-up world) as the BVH file ``path``; returns it.
 
     ``up``: ``"y"`` (default, Blender's convention; converted by the inverse of
-    :data:`~hops_graph.bvh.Y_UP_TO_Z_UP`) or ``"z"`` (our axes kept). ``scale``: file units per
+    :data:`~hops_graph.io.bvh.Y_UP_TO_Z_UP`) or ``"z"`` (our axes kept). ``scale``: file units per
     metre (1 for metres, 100 for centimetres). ``frame_time``: seconds per frame; None takes the
     median of ``diff(body.t)``. The file is written to a temporary name in the same folder and
     renamed, so a failure leaves no partial file. See the module docstring for the layout.

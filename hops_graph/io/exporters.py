@@ -51,9 +51,9 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..capture import Capture, read_capture
+from ..core.capture import Capture, read_capture
 from ..errors import CaptureError, ConfigError
-from ..geometry import matrix_to_rotvec, rotvec_to_matrix, transform_points
+from ..core.geometry import matrix_to_rotvec, rotvec_to_matrix, transform_points
 from ..result import SolveResult, read_result, write_tum
 from .bvh_writer import write_bvh
 
@@ -292,8 +292,8 @@ def _export_ireplica_motion(res: SolveResult, out: Path, idx: np.ndarray, stage:
     """``motion.json``: the body as iReplica motion entries ``{time, pose (72, SMPL axis-angle),
     shape (10 zeros), translation}`` in our z-up world (import it with ``up="z"``), when the body
     is on the built-in SMPL-24 skeleton; skipped (logged) otherwise."""
-    from ..io.importers import SMPL_TO_OURS
-    from ..skeleton import SMPL_JOINT_NAMES
+    from .importers import SMPL_TO_OURS
+    from ..core.skeleton import SMPL_JOINT_NAMES
 
     b = res.body
     if tuple(b.joint_names) != tuple(SMPL_JOINT_NAMES):

@@ -1,7 +1,7 @@
 """Importers: recordings in other formats -> a capture folder (``docs/format.md``).
 
 :func:`import_capture` assembles a capture from the source files of one *kind*
-(:data:`KINDS`) and writes it with :func:`~hops_graph.capture.write_capture` (validated, atomic).
+(:data:`KINDS`) and writes it with :func:`~hops_graph.core.capture.write_capture` (validated, atomic).
 Each format has a pure reader (``read_*``) returning numpy arrays or small dataclasses, usable
 and testable on its own. Every reader refuses malformed input (random bytes, truncation, wrong
 types or shapes, NaN, values outside the physical ranges of :mod:`hops_graph.limits`) with one
@@ -24,7 +24,7 @@ Kinds and their sources (the extension tells files apart):
 - ``tum``: a TUM trajectory (``timestamp tx ty tz qx qy qz qw``) as the head-camera stream
   (confidence 1); the body comes from ``body=PATH`` (CLI ``--body FILE``).
 - ``amass``: an AMASS ``.npz`` (``poses``, ``trans``, ``mocap_framerate``), z-up world.
-- ``bvh``: a BVH file (:func:`hops_graph.bvh.read_bvh`, its own skeleton and roles).
+- ``bvh``: a BVH file (:func:`hops_graph.io.bvh.read_bvh`, its own skeleton and roles).
 - ``aria``: Project Aria MPS outputs (a folder or files): ``closed_loop_trajectory.csv`` becomes
   the head-camera stream (subsampled to ``camera_rate_hz``), ``global_points.csv.gz`` the scene;
   ``open_loop_trajectory.csv`` is used for the camera only when there is no closed loop (its
@@ -56,7 +56,7 @@ with ``imported_from.clock_rule``) and in the report's ``clocks`` line; when the
 camera durations differ by more than 10 % a warning is logged and added to the report.
 
 SMPL poses (``hps``, ``amass``, ``ireplica``) are put on the built-in skeleton
-(:func:`hops_graph.skeleton.default_skeleton`, SMPL's joint order, rest frame x forward, y left,
+(:func:`hops_graph.core.skeleton.default_skeleton`, SMPL's joint order, rest frame x forward, y left,
 z up) by :func:`smpl_to_body`. SMPL's own axes are x left, y up, z forward, so every local
 rotation becomes ``B R B^T`` with :data:`SMPL_TO_OURS` (``x_smpl -> y``, ``y_smpl -> z``,
 ``z_smpl -> x``). The root rotation and the translation also go through the world conversion:
@@ -86,14 +86,14 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .. import limits
-from ..bvh import Y_UP_TO_Z_UP, read_bvh
-from ..capture import (ROLES, BodyStream, Calibration, CameraStream, Capture, Hinge, Meta, MOTIONS,
+from .bvh import Y_UP_TO_Z_UP, read_bvh
+from ..core.capture import (ROLES, BodyStream, Calibration, CameraStream, Capture, Hinge, Meta, MOTIONS,
                        ObjectLocalizations, ObjectModel, SceneObject, empty_camera,
                        read_points_file, write_capture)
 from ..errors import CaptureError, ConfigError, HopsError
-from ..safe_io import load_npz, read_json
-from ..geometry import make_pose
-from ..skeleton import DEFAULT_ROLES, default_skeleton
+from ..core.safe_io import load_npz, read_json
+from ..core.geometry import make_pose
+from ..core.skeleton import DEFAULT_ROLES, default_skeleton
 from .safe_pickle import check_structure, load_pickle
 
 log = logging.getLogger(__name__)
@@ -837,7 +837,7 @@ _NPZ_KEYS = ("poses", "trans", "mocap_framerate", "mocap_frame_rate", "betas")
 
 def _read_npz(path: Path, keys: Sequence[str]) -> dict[str, np.ndarray]:
     """The members ``keys`` (those present) of an ``.npz`` archive, each checked from its zip and
-    ``.npy`` headers before it is decompressed (:func:`hops_graph.safe_io.load_npz`)."""
+    ``.npy`` headers before it is decompressed (:func:`hops_graph.core.safe_io.load_npz`)."""
     return load_npz(path, keys)
 
 
@@ -979,7 +979,7 @@ def read_aria_points(path: str | Path, max_dist_std_m: float | None = None) -> n
 @_robust("point cloud")
 def read_points(path: str | Path, max_dist_std_m: float | None = None) -> np.ndarray:
     """A scene point cloud (P,3) m: Aria ``.csv``/``.csv.gz`` points, else a PLY/PCD/XYZ file
-    read by :func:`hops_graph.capture.read_points_file` (a mesh contributes its vertices)."""
+    read by :func:`hops_graph.core.capture.read_points_file` (a mesh contributes its vertices)."""
     path = Path(path)
     if path.name.lower().endswith(".csv") or path.name.lower().endswith(".csv.gz"):
         return read_aria_points(path, max_dist_std_m)

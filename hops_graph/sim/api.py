@@ -2,7 +2,7 @@
 
 :func:`simulate` builds the truth of a scenario (:mod:`.scenarios`, :mod:`.motion`,
 :mod:`.bvh_motion`) and runs the sensor models over it (:mod:`.sensors`), returning a complete
-:class:`~hops_graph.capture.Capture` with ``gt/``. The same scenario, seed and config give the
+:class:`~hops_graph.core.capture.Capture` with ``gt/``. The same scenario, seed and config give the
 same capture, bit for bit.
 """
 from __future__ import annotations
@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..capture import Capture, write_capture
+from ..core.capture import Capture, write_capture
 from ..errors import ConfigError
 from .config import SensorConfig
 from .scenarios import DEFAULT_SCENARIO, SCENARIOS, ScenarioConfig, build_truth

@@ -1,6 +1,6 @@
 """Ground truth driven by a recorded BVH clip (e.g. the CMU database's "pull a heavy object").
 
-The body of the truth is the clip's own skeleton and motion (:func:`hops_graph.bvh.read_bvh`),
+The body of the truth is the clip's own skeleton and motion (:func:`hops_graph.io.bvh.read_bvh`),
 resampled to the configured rate (slerp of the joint rotations, linear root translation; a first
 frame that is the reference T-pose is dropped). A contact interval is chosen in the clip (where
 both hands are close together in front of the body, 0.25-1.3 m high, and moving; or
@@ -35,12 +35,12 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial.transform import Rotation, Slerp
 
-from ..bvh import read_bvh
-from ..capture import ContactInterval
+from ..io.bvh import read_bvh
+from ..core.capture import ContactInterval
 from ..errors import ConfigError
-from ..geometry import make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix, transform_points, yaw_of
-from ..kinematics import forward_kinematics_matrices
-from ..arm_ik import arm_chain, arms_onto_object
+from ..core.geometry import make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix, transform_points, yaw_of
+from ..core.kinematics import forward_kinematics_matrices
+from ..core.arm_ik import arm_chain, arms_onto_object
 from .motion import ease, smootherstep
 from .scene import ClearanceMap, crate_spec, default_flat, room_points
 from .truth import ContactTruth, ObjectTruth, Truth

@@ -33,13 +33,13 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
-from ..capture import ContactInterval
+from ..core.capture import ContactInterval
 from ..errors import CaptureError, ConfigError
 from ..limits import MAX_SIM_DURATION_S
-from ..geometry import interpolate_poses, make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix
-from ..arm_ik import arms_onto_object
-from ..kinematics import forward_kinematics_matrices
-from ..skeleton import default_skeleton
+from ..core.geometry import interpolate_poses, make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix
+from ..core.arm_ik import arms_onto_object
+from ..core.kinematics import forward_kinematics_matrices
+from ..core.skeleton import default_skeleton
 from .motion import LABEL, Channels, smootherstep, synthesize_body
 from .scene import Box, ObjectSpec
 from .truth import ContactTruth, ObjectTruth, Truth

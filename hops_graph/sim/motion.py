@@ -26,10 +26,10 @@ import numpy as np
 from scipy import ndimage
 from scipy.interpolate import CubicSpline
 
-from ..arm_ik import ArmChain, _shortest_arc, _unit, arm_chain, correct_arm_ik, two_bone_ik  # noqa: F401 (re-exported)
-from ..geometry import matrix_to_rotvec, rot_z, rotvec_to_matrix
-from ..kinematics import forward_kinematics_matrices
-from ..skeleton import Skeleton
+from ..core.arm_ik import ArmChain, _shortest_arc, _unit, arm_chain, correct_arm_ik, two_bone_ik  # noqa: F401 (re-exported)
+from ..core.geometry import matrix_to_rotvec, rot_z, rotvec_to_matrix
+from ..core.kinematics import forward_kinematics_matrices
+from ..core.skeleton import Skeleton
 
 log = logging.getLogger(__name__)
 

@@ -12,7 +12,7 @@ import logging
 
 import numpy as np
 
-from ..geometry import transform_points
+from ..core.geometry import transform_points
 from .config import PointsConfig
 from .truth import Truth
 

@@ -29,12 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..capture import ContactInterval, Hinge
+from ..core.capture import ContactInterval, Hinge
 from ..errors import ConfigError
 from ..limits import MAX_SIM_DURATION_S
-from ..geometry import make_pose, rot_z, transform_points, yaw_of
-from ..kinematics import forward_kinematics
-from ..skeleton import default_skeleton, Skeleton
+from ..core.geometry import make_pose, rot_z, transform_points, yaw_of
+from ..core.kinematics import forward_kinematics
+from ..core.skeleton import default_skeleton, Skeleton
 from .motion import (HANDS, LABEL, LABELS, Channels, Path2D, ease, posture_shoulders, smootherstep,
                      synthesize_body, walk_channels, walk_timing, wrap_angle)
 from .scene import (Box, ClearanceMap, ObjectSpec, Room, chair_spec, default_flat, door_spec, room_points,

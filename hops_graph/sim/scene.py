@@ -7,7 +7,7 @@ Everything here is static geometry in the scene frame W (z up, metres, the floor
 - :func:`room_points`: the pre-scanned scene as points (floor, walls, furniture), without the
   objects that move;
 - :class:`ObjectSpec` and :func:`chair_spec`, :func:`table_spec`, :func:`door_spec`,
-  :func:`crate_spec`: the movable objects as :class:`~hops_graph.capture.ObjectModel` meshes
+  :func:`crate_spec`: the movable objects as :class:`~hops_graph.core.capture.ObjectModel` meshes
   built from trimesh boxes, with the points where hands hold them (``p_object_contact``);
 - :class:`ClearanceMap`: a floor grid with the distance to the nearest obstacle, and a
   shortest-path planner on it that keeps away from obstacles.
@@ -23,8 +23,8 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from ..capture import ObjectModel
-from ..geometry import sample_triangles, make_pose, rot_z, transform_points
+from ..core.capture import ObjectModel
+from ..core.geometry import sample_triangles, make_pose, rot_z, transform_points
 
 log = logging.getLogger(__name__)
 

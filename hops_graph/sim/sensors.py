@@ -1,7 +1,7 @@
 """The sensor half of the simulator: what the IMU suit, the head camera and the labels report.
 
 :func:`simulate_sensors` turns a :class:`~hops_graph.sim.truth.Truth` (in the scene frame W, on
-the body clock) into a complete :class:`~hops_graph.capture.Capture` with ``gt/``:
+the body clock) into a complete :class:`~hops_graph.core.capture.Capture` with ``gt/``:
 
 - ``body.npz``: the truth in the IMU frame Z, ``x_Z = (X^WZ)^-1 x_W`` with X^WZ = T_world_imu a
   random yaw and XY offset, after a physical drift (heading and position random walks, see
@@ -29,14 +29,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import interpolate_poses as geometry_interpolate
+from ..core.geometry import interpolate_poses as geometry_interpolate
 from scipy.signal import lfilter
 from scipy.spatial.transform import Rotation
 
-from ..capture import (BodyStream, Calibration, CameraStream, Capture, ContactInterval, GroundTruth, Meta,
+from ..core.capture import (BodyStream, Calibration, CameraStream, Capture, ContactInterval, GroundTruth, Meta,
                        ObjectLocalizations, SceneObject)
-from ..geometry import invert_pose, make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix
-from ..kinematics import forward_kinematics
+from ..core.geometry import invert_pose, make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix
+from ..core.kinematics import forward_kinematics
 from .config import CameraConfig, ContactConfig, ImuConfig, ObjectLocConfig, SensorConfig
 from .points import gt_point_clouds
 from .truth import ObjectTruth, Truth

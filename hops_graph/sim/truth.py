@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..capture import ContactInterval, Hinge, ObjectModel
+from ..core.capture import ContactInterval, Hinge, ObjectModel
 
 
 @dataclass

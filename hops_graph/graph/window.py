@@ -1,10 +1,10 @@
 """The sliding-window factor-graph solver (``graph-window``): the same graph, streamed.
 
-The variables and factors of :func:`hops_graph.graph_problem.build_problem`, each stamped with
+The variables and factors of :func:`hops_graph.graph.problem.build_problem`, each stamped with
 a body time, are fed in time order into :class:`FixedLagSmoother`: every ``window.update_s``
 seconds of data the window (the last ``window.lag_s`` seconds, plus the long-lived variables:
 X^WZ, X^IC, the time offset, an object's resting pose and a contact point while factors still
-reach them) is solved by the Python-driven Levenberg-Marquardt of :mod:`hops_graph.lm`, then the
+reach them) is solved by the Python-driven Levenberg-Marquardt of :mod:`hops_graph.graph.lm`, then the
 variables older than the lag are marginalized: the factors on them are linearized at the
 current estimate, the variables eliminated, and what remains on the separator stays in the
 window as ``gtsam.LinearContainerFactor`` (first-estimate Jacobians). The cost per update
@@ -37,13 +37,13 @@ from typing import Iterator
 
 import numpy as np
 
-from .capture import Capture
-from .graph import assemble, calibration_stats, family_errors, family_graphs, prepare, solver_stage
-from .graph_config import GraphConfig
-from .graph_problem import Problem, camera_factors, gated_inside
+from ..core.capture import Capture
+from .batch import assemble, calibration_stats, family_errors, family_graphs, prepare, solver_stage
+from .config import GraphConfig
+from .problem import Problem, camera_factors, gated_inside
 from .lm import LMConfig, levenberg_marquardt
-from .result import SolveResult
-from .solvers import Solver
+from ..result import SolveResult
+from ..solvers import Solver
 
 log = logging.getLogger(__name__)
 

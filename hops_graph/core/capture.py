@@ -23,8 +23,8 @@ from typing import Literal
 
 import numpy as np
 
-from . import FORMAT_NAME, FORMAT_VERSIONS, limits
-from .errors import CaptureError
+from .. import FORMAT_NAME, FORMAT_VERSIONS, limits
+from ..errors import CaptureError
 from .safe_io import load_npz, npy_header, read_json
 
 log = logging.getLogger(__name__)
@@ -329,7 +329,7 @@ def _check_file(path: Path) -> os.stat_result:
 
 def _load_npz(path: Path) -> dict[str, np.ndarray]:
     """Every array of an ``.npz`` archive, loaded without pickle and checked against
-    :mod:`hops_graph.limits` before it is decompressed (:func:`hops_graph.safe_io.load_npz`)."""
+    :mod:`hops_graph.limits` before it is decompressed (:func:`hops_graph.core.safe_io.load_npz`)."""
     _check_file(path)
     return load_npz(path)
 
@@ -1079,7 +1079,7 @@ def write_capture(cap: Capture, path: str | Path, overwrite: bool = False,
     (:func:`hops_graph.outputs.claim_output`, which raises
     :class:`~hops_graph.outputs.OutputError`).
     """
-    from .outputs import claim_output, staged_dir
+    from ..outputs import claim_output, staged_dir
 
     ins = [*inputs, *([cap.path] if getattr(cap, "path", None) else [])]
     dest = claim_output(path, "capture", force=overwrite, inputs=ins)

@@ -1,6 +1,6 @@
 """Bounded readers of the two container formats every input uses: ``.npz`` archives and JSON.
 
-Shared by the capture reader (:mod:`hops_graph.capture`) and the importers
+Shared by the capture reader (:mod:`hops_graph.core.capture`) and the importers
 (:mod:`hops_graph.io.importers`); the callers check that the path is a regular file they may
 read. Everything is checked against :mod:`hops_graph.limits` before it is allocated, and every
 fault is one :class:`~hops_graph.errors.CaptureError` naming the file and the key.
@@ -16,8 +16,8 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from . import limits
-from .errors import CaptureError
+from .. import limits
+from ..errors import CaptureError
 
 #: Most members in one ``.npz`` archive (the format's largest has a few dozen).
 MAX_NPZ_MEMBERS = 256
@@ -84,7 +84,7 @@ def load_npz(path: Path, keys: Sequence[str] | None = None) -> dict[str, np.ndar
         infos = zf.infolist()
         if len(infos) > MAX_NPZ_MEMBERS:
             _fail(path, f"holds {len(infos)} members, more than the limit of {MAX_NPZ_MEMBERS} "
-                        "(hops_graph.safe_io.MAX_NPZ_MEMBERS)")
+                        "(hops_graph.core.safe_io.MAX_NPZ_MEMBERS)")
         wanted = None if keys is None else set(keys)
         total = 0
         for info in infos:

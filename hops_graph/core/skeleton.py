@@ -8,7 +8,7 @@ shoulder 0.818 H, chest 0.720 H, chin 0.870 H, upper arm 0.186 H, forearm 0.146 
 shoulder width 0.259 H, foot length 0.152 H.
 
 Rest pose (T-pose) frame: z up, x forward (the body faces +x), y to the body's left. The root
-(pelvis) sits at the origin; a BVH skeleton read by :mod:`hops_graph.bvh` is turned into the
+(pelvis) sits at the origin; a BVH skeleton read by :mod:`hops_graph.io.bvh` is turned into the
 same axes.
 """
 from __future__ import annotations

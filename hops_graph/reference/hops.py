@@ -3,7 +3,7 @@
 The steps (paper sec. 4, supplementary 7; ``notes/method.md``):
 
 1. registration (supp. 7.2): X^WZ by RANSAC with a time-offset grid search, X^IC by the chordal
-   mean of the K=5 closest frames (:mod:`hops_graph.registration`); calibration given in
+   mean of the K=5 closest frames (:mod:`hops_graph.reference.registration`); calibration given in
    ``calib.json`` is used instead;
 2. step 4: bend the head's XY path to the camera positions with confidence >= 0.5 (F_tr, eq. 5);
 3. step 5: apply the XY shift and the yaw change of the bent path to the body, frame by frame;
@@ -34,13 +34,13 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from .anchors import Anchor, AnchorConfig, object_anchors
 from .bending import BendResult, bend_pose, bend_trajectory_result
-from .capture import BodyStream, Capture, ContactInterval
-from .errors import SolverError
-from .geometry import make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix
-from .kinematics import forward_kinematics
+from ..core.capture import BodyStream, Capture, ContactInterval
+from ..errors import SolverError
+from ..core.geometry import make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix
+from ..core.kinematics import forward_kinematics
 from .registration import RegistrationConfig, RegistrationResult, register
-from .result import SolveResult
-from .solvers import Solver
+from ..result import SolveResult
+from ..solvers import Solver
 from .tracking import track_object
 
 log = logging.getLogger(__name__)
@@ -50,7 +50,7 @@ Variant = Literal["hops", "hps", "hps-vol"]
 
 @dataclass(frozen=True)
 class TapeConfig:
-    """One F_tr call (eq. 1-2; :func:`hops_graph.bending.bend_trajectory`). ``mode``: ``authors``
+    """One F_tr call (eq. 1-2; :func:`hops_graph.reference.bending.bend_trajectory`). ``mode``: ``authors``
     (their Adam budget, quirks included) or ``converged`` (the same energy to convergence);
     ``lam``: tape rigidity lambda (m per rad of mean |curvature change|); ``lr``: Adam step (rad,
     authors mode); ``iterations``: Adam steps (authors) or the cap on solver steps (converged),
@@ -76,7 +76,7 @@ class TapeConfig:
 
 @dataclass(frozen=True)
 class PoseBendConfig:
-    """F_theta settings (eq. 3-4; :func:`hops_graph.bending.bend_pose`). ``window_frames``: the
+    """F_theta settings (eq. 3-4; :func:`hops_graph.reference.bending.bend_pose`). ``window_frames``: the
     paper's w, extra body frames optimized on each side of an interaction; ``lam``: weight of the
     pose and translation bending energies (m per rad, m per m); ``lr``: Adam step (rad or m);
     ``iterations``: Adam steps (authors) or the L-BFGS cap (converged), None for the mode's
@@ -337,7 +337,7 @@ def _timed(state: _State, name: str, t0: float) -> float:
 
 
 def _check_inputs(capture: Capture, cfg: HopsConfig) -> None:
-    from .solvers import check_camera
+    from ..solvers import check_camera
 
     check_camera(capture, cfg.gate, "the head path cannot be registered or bent")
 

@@ -1,7 +1,7 @@
 """The factor graph of a capture: variables, factors by family, each stamped with a body time.
 
-Pure preprocessing, shared by the batch solver (:mod:`hops_graph.graph`) and the sliding window
-(:mod:`hops_graph.graph_window`): :func:`build_problem` turns a capture and its registration into
+Pure preprocessing, shared by the batch solver (:mod:`hops_graph.graph.batch`) and the sliding window
+(:mod:`hops_graph.graph.window`): :func:`build_problem` turns a capture and its registration into
 a :class:`Problem`, a list of :class:`Variable` (key, initial value, time of the first factor on
 it) and a list of :class:`Factor` (family, GTSAM factor, time of the latest keyframe it touches).
 Sorted by time they form a stream; all at once they are the batch graph.
@@ -35,13 +35,13 @@ from factors import link as f_link
 from factors import objects as f_objects
 from factors.noise import diagonal, pose_sigmas, robust
 
-from .anchors import object_anchors
-from .capture import Capture, ContactInterval
-from .errors import SolverError
-from .geometry import interpolate_poses, make_pose
-from .graph_config import GraphConfig
-from .kinematics import forward_kinematics
-from .registration import RegistrationResult
+from ..reference.anchors import object_anchors
+from ..core.capture import Capture, ContactInterval
+from ..errors import SolverError
+from ..core.geometry import interpolate_poses, make_pose
+from .config import GraphConfig
+from ..core.kinematics import forward_kinematics
+from ..reference.registration import RegistrationResult
 
 log = logging.getLogger(__name__)
 
@@ -139,7 +139,7 @@ def imu_body_poses(capture: Capture) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 def merge_episodes(capture: Capture) -> dict[str, list[Episode]]:
     """Per object, its contact intervals merged where they overlap, in time order."""
-    from .hops import interval_frames
+    from ..reference.hops import interval_frames
 
     t = capture.body.t
     out: dict[str, list[Episode]] = {name: [] for name in capture.objects}
@@ -358,7 +358,7 @@ def _contacts(b: _Builder, capture: Capture, cfg: GraphConfig) -> None:
     import gtsam
 
     p, cc = b.p, cfg.contact
-    from .hops import interval_frames
+    from ..reference.hops import interval_frames
 
     K = len(p.kf)
     n_c = n_d = 0

@@ -1,13 +1,13 @@
 """The factor graph on a path alone: correct a drifting XY path with noisy positions.
 
-The head-path part of :mod:`hops_graph.graph`, for the drift-correction cases of the benchmark
+The head-path part of :mod:`hops_graph.graph.batch`, for the drift-correction cases of the benchmark
 (:mod:`hops_graph.bench.drift`), where a real head trajectory is given as XY points only: the
 drifting path becomes Pose3 keyframes (heading along the smoothed path tangent: any frame
 assignment reproduces the path, the IMU factors only hold its relative motion), consecutive
 keyframes are tied by the IMU family (sigma growing with the step), three consecutive ones by the
 curvature family, and each control point is a robust position prior (GTSAM's C++ ``GPSFactor``)
 on its nearest keyframe, offset by the path's own motion to its frame. Solved as the graph is:
-Huber, then Cauchy, by :func:`hops_graph.lm.levenberg_marquardt`; the keyframe corrections are
+Huber, then Cauchy, by :func:`hops_graph.graph.lm.levenberg_marquardt`; the keyframe corrections are
 interpolated back onto every point.
 """
 from __future__ import annotations
@@ -20,8 +20,8 @@ from factors import curvature as f_curvature
 from factors import imu as f_imu
 from factors.noise import diagonal, robust
 
-from .geometry import interpolate_poses, make_pose, rot_z
-from .graph_config import CurvatureConfig, ImuConfig
+from ..core.geometry import interpolate_poses, make_pose, rot_z
+from .config import CurvatureConfig, ImuConfig
 from .lm import LMConfig, levenberg_marquardt
 
 DEG = np.pi / 180.0

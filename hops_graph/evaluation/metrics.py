@@ -1,7 +1,7 @@
 """The measures every solver reports (``method.md``, "Measures every solver reports").
 
 One function, :func:`evaluate`, scores any :class:`~hops_graph.result.SolveResult` against the
-ground truth of its :class:`~hops_graph.capture.Capture` with the same code for every solver; the
+ground truth of its :class:`~hops_graph.core.capture.Capture` with the same code for every solver; the
 small pure functions below compute one measure each, so they can be tested on their own.
 
 Rules shared by every measure:
@@ -62,11 +62,11 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .capture import Capture, Hinge
-from .errors import CaptureError, ConfigError, SolverError
-from .geometry import invert_pose, rotation_angle, transform_points
-from .kinematics import body_fk
-from .result import SolveResult
+from ..core.capture import Capture, Hinge
+from ..errors import CaptureError, ConfigError, SolverError
+from ..core.geometry import invert_pose, rotation_angle, transform_points
+from ..core.kinematics import body_fk
+from ..result import SolveResult
 
 log = logging.getLogger(__name__)
 

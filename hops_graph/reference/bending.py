@@ -129,8 +129,8 @@ import numpy as np
 from scipy.linalg import solve_banded
 from scipy.optimize import minimize
 
-from .errors import ConfigError
-from .kinematics import forward_kinematics
+from ..errors import ConfigError
+from ..core.kinematics import forward_kinematics
 
 log = logging.getLogger(__name__)
 
@@ -709,7 +709,7 @@ def select_joints(skeleton, *, groups: Sequence[str] | None = None, names: Seque
                   roles: Sequence[str] = ()) -> np.ndarray:
     """Sorted joint indices of ``skeleton`` picked by group, SMPL joint name or role name.
 
-    ``skeleton``: a :class:`~hops_graph.skeleton.Skeleton` (names and roles) or a sequence of joint
+    ``skeleton``: a :class:`~hops_graph.core.skeleton.Skeleton` (names and roles) or a sequence of joint
     names. ``groups``: keys of :data:`HOPS_JOINT_GROUPS`; default all four (the paper's set) when
     neither ``names`` nor ``roles`` is given. ``roles``: keys of ``skeleton.roles`` (e.g.
     ``"root"``, ``"left_hand"`` -> ``left_wrist``). Unknown names raise :class:`ConfigError`.
@@ -949,7 +949,7 @@ def bend_pose(local_rotvec: np.ndarray, root_translation: np.ndarray, parents: n
     XY translation on the window of ``window`` extra frames either side of the control frames.
 
     ``local_rotvec`` (N,J,3), ``root_translation`` (N,3) m, ``parents`` (J,), ``offsets`` (J,3)
-    as :func:`~hops_graph.kinematics.forward_kinematics`. ``free_joints`` from
+    as :func:`~hops_graph.core.kinematics.forward_kinematics`. ``free_joints`` from
     :func:`select_joints`. ``mode``: ``"authors"`` (Adam, torch's rule) or ``"converged"``
     (L-BFGS on the energy with every norm smoothed, continuation to ``delta_end``). ``params``:
     fields of :class:`PoseBendConfig`. Frames outside the window and joints outside

@@ -3,7 +3,7 @@
 :func:`read_bvh` parses the ``HIERARCHY`` (``ROOT`` / ``JOINT`` / ``End Site``, ``OFFSET``,
 ``CHANNELS`` in any order and count) and the ``MOTION`` block (``Frames``, ``Frame Time``, one
 line of numbers per frame) and returns a :class:`BvhMotion` whose ``body`` is a
-:class:`~hops_graph.capture.BodyStream` in the format's conventions (metres, seconds, radians,
+:class:`~hops_graph.core.capture.BodyStream` in the format's conventions (metres, seconds, radians,
 z up). Every fault raises :class:`~hops_graph.errors.CaptureError` naming the file and the line.
 
 Conventions:
@@ -36,9 +36,9 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from . import limits
-from .capture import ROLES, BodyStream
-from .errors import CaptureError, ConfigError
+from .. import limits
+from ..core.capture import ROLES, BodyStream
+from ..errors import CaptureError, ConfigError
 
 log = logging.getLogger(__name__)
 
@@ -429,7 +429,7 @@ def choose_scale(heights_units: list[float], path: Path | str = "") -> float:
 def _height_estimates(h: _Hierarchy, R_local: np.ndarray, root_pos: np.ndarray,
                       up_axis: int) -> list[float]:
     """Body height estimates in file units: rest pose, then the median over the frames."""
-    from .kinematics import forward_kinematics_matrices
+    from ..core.kinematics import forward_kinematics_matrices
 
     parents = np.array([j.parent for j in h.joints])
     offsets = np.array([j.offset for j in h.joints])
@@ -547,7 +547,7 @@ def read_bvh(path: str | Path, scale: float | None = None, up: str = "y",
         size = path.stat().st_size
         if size > MAX_BVH_BYTES:
             raise CaptureError(path, f"is {size / 1024**2:.4g} MiB, more than the limit of "
-                                     f"{MAX_BVH_BYTES / 1024**2:g} MiB for a BVH file (hops_graph.bvh.MAX_BVH_BYTES)")
+                                     f"{MAX_BVH_BYTES / 1024**2:g} MiB for a BVH file (hops_graph.io.bvh.MAX_BVH_BYTES)")
         raw = path.read_bytes()
     except OSError as e:
         raise CaptureError(path, f"cannot be read: {e.strerror or e}") from None

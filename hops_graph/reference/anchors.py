@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .capture import ContactInterval, ObjectLocalizations
-from .geometry import make_pose
+from ..core.capture import ContactInterval, ObjectLocalizations
+from ..core.geometry import make_pose
 from .registration import chordal_mean_rotation
 
 log = logging.getLogger(__name__)

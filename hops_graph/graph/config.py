@@ -15,9 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from .anchors import AnchorConfig
+from ..reference.anchors import AnchorConfig
 from .lm import LMConfig
-from .registration import RegistrationConfig
+from ..reference.registration import RegistrationConfig
 
 Kernel = Literal["none", "huber", "cauchy"]
 

@@ -1,10 +1,10 @@
 """The factor-graph solver: human and object in one GTSAM graph, solved jointly (``graph``).
 
-The whole capture is one graph (:mod:`hops_graph.graph_problem`): root and head poses at
+The whole capture is one graph (:mod:`hops_graph.graph.problem`): root and head poses at
 keyframes, X^WZ, X^IC and the camera-IMU time offset, object poses (one per rest span, one per
 keyframe inside an interaction), contact points and hand offsets; factors from
 :mod:`factors`. It is initialized from the reference pipeline's registration and solved by the
-Python-driven Levenberg-Marquardt of :mod:`hops_graph.lm` (linear in the capture's length, where
+Python-driven Levenberg-Marquardt of :mod:`hops_graph.graph.lm` (linear in the capture's length, where
 GTSAM's own optimizer is quadratic with Python factors), in two stages when the camera kernel is
 Cauchy: Huber first (convex, safe from the drifted start), then Cauchy from there, with the
 camera localizations re-attached at the refined time offset.
@@ -25,25 +25,25 @@ from dataclasses import replace
 
 import numpy as np
 
-from .capture import BodyStream, Capture
-from .errors import HopsError, SolverError
-from .geometry import interpolate_poses, matrix_to_rotvec
-from .graph_config import GraphConfig
-from .graph_problem import FAMILIES, Problem, build_problem, camera_factors, gated_inside, se3_interpolate
-from .kinematics import forward_kinematics
+from ..core.capture import BodyStream, Capture
+from ..errors import HopsError, SolverError
+from ..core.geometry import interpolate_poses, matrix_to_rotvec
+from .config import GraphConfig
+from .problem import FAMILIES, Problem, build_problem, camera_factors, gated_inside, se3_interpolate
+from ..core.kinematics import forward_kinematics
 from .lm import levenberg_marquardt
-from .registration import register
-from .result import SolveResult
-from .solvers import Solver
+from ..reference.registration import register
+from ..result import SolveResult
+from ..solvers import Solver
 
 log = logging.getLogger(__name__)
 
 
 def check_inputs(capture: Capture, cfg: GraphConfig) -> None:
-    from .solvers import check_camera
+    from ..solvers import check_camera
 
     check_camera(capture, cfg.camera.gate, "the head cannot be placed in the scene")
-    from .arm_ik import arm_chain
+    from ..core.arm_ik import arm_chain
 
     b = capture.body
     where = capture.path or capture.meta.name
@@ -82,7 +82,7 @@ def describe_failure(solver: str, stage: str, e: BaseException, p: Problem | Non
         c, i = m.group(1), int(m.group(2))
         where = _VARIABLE_NAMES.get(c, "variable {c}{i}").format(c=c, i=i)
         if p is not None:
-            from .graph_problem import symbol
+            from .problem import symbol
 
             var = p.variables.get(symbol(c, i))
             if var is not None and np.isfinite(var.time):
@@ -177,7 +177,7 @@ def _body_at_frames(p: Problem, root_kf: np.ndarray) -> BodyStream:
 def hand_offsets_at_frames(p: Problem, offsets: dict) -> dict[str, np.ndarray]:
     """Per hand role, the offset (N,3) in the root frame at every body frame: interpolated between
     the contact keyframes, faded in and out over ``contact.blend_s`` outside each interval."""
-    from .hops import interval_frames
+    from ..reference.hops import interval_frames
 
     t = p.capture.body.t
     N = len(t)
@@ -207,7 +207,7 @@ def apply_arm_offsets(p: Problem, body_z_rotvec: np.ndarray, hand_offsets: dict[
     """Local rotations (N,J,3) with the shoulder and elbow of each offset hand turned by two-bone
     IK so that the hand lands at its IMU position plus the offset (root frame); the rest of the
     pose, and every frame without an offset, unchanged."""
-    from .arm_ik import arm_chain, correct_arm_ik
+    from ..core.arm_ik import arm_chain, correct_arm_ik
 
     b = p.capture.body
     rv = body_z_rotvec.copy()
@@ -219,7 +219,7 @@ def apply_arm_offsets(p: Problem, body_z_rotvec: np.ndarray, hand_offsets: dict[
         wrist = p.capture.role_index(role)
         chain = arm_chain(b.parents, b.offsets, wrist)
         target = x[:, wrist] + np.einsum("nij,nj->ni", R[:, 0], d[frames])
-        from .geometry import rotvec_to_matrix
+        from ..core.geometry import rotvec_to_matrix
 
         R_loc = rotvec_to_matrix(rv[frames])
         fallback = -R[:, 0, :, 2]
@@ -265,7 +265,7 @@ def assemble(p: Problem, solver: str, root_kf: np.ndarray, obj_kf: dict, offsets
 
 
 def calibration_stats(p: Problem, values) -> dict:
-    from .metrics import rotation_angle
+    from ..evaluation.metrics import rotation_angle
 
     C = values.atPose3(p.key_head_camera).matrix()
     W = values.atPose3(p.key_world).matrix()

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .geometry import make_pose, rot_z
+from ..core.geometry import make_pose, rot_z
 
 
 def _unwrap_heading(v_xy: np.ndarray) -> np.ndarray:

@@ -25,7 +25,7 @@ The blocks, each a pure function over arrays:
    camera agree best in position: ``X_k = (X^WZ H^Z_k)^-1 C~_k``, rotations averaged with the
    chordal mean, translations with the arithmetic mean.
 6. :func:`sync_time_offset_and_lever_arm` -- optional (not in the paper), see below.
-7. :func:`register` -- the step on a :class:`~hops_graph.capture.Capture`: calibration from
+7. :func:`register` -- the step on a :class:`~hops_graph.core.capture.Capture`: calibration from
    ``calib.json`` where given, the rest estimated, in the order below.
 
 The order problem. X^IC is needed to turn camera positions into head positions for the XY
@@ -59,9 +59,9 @@ from typing import Literal
 
 import numpy as np
 
-from .capture import CONFIDENCE_GATE, Calibration, Capture
-from .errors import ConfigError, SolverError
-from .geometry import invert_pose, make_pose, rot_z, yaw_of
+from ..core.capture import CONFIDENCE_GATE, Calibration, Capture
+from ..errors import ConfigError, SolverError
+from ..core.geometry import invert_pose, make_pose, rot_z, yaw_of
 
 log = logging.getLogger(__name__)
 
@@ -643,7 +643,7 @@ def _mean_head_camera(T_world_head: np.ndarray, T_world_camera: np.ndarray) -> n
 def interpolate_poses(t_query: np.ndarray, t: np.ndarray, p: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Poses (Q,4,4) at ``t_query`` from samples (t (N,), positions (N,3), rotations (N,3,3)):
     positions linearly, rotations by slerp; NaN outside ``[t[0], t[-1]]``."""
-    from .geometry import interpolate_poses as _interp
+    from ..core.geometry import interpolate_poses as _interp
 
     return _interp(np.asarray(t, np.float64), make_pose(R, p), t_query, outside="nan")
 
@@ -761,14 +761,14 @@ class RegistrationResult:
     lever_arm_sync: LeverArmSync | None = None
 
     def calibration(self) -> Calibration:
-        """The three values as a :class:`~hops_graph.capture.Calibration` (for ``calib.json``)."""
+        """The three values as a :class:`~hops_graph.core.capture.Calibration` (for ``calib.json``)."""
         return Calibration(self.T_head_camera.copy(), self.T_world_imu.copy(),
                            float(self.camera_time_offset_s))
 
 
 def imu_head_poses(capture: Capture) -> np.ndarray:
     """The IMU head joint's poses T_imu_head (N,4,4) in frame Z, by forward kinematics."""
-    from .kinematics import forward_kinematics
+    from ..core.kinematics import forward_kinematics
 
     b = capture.body
     x, R = forward_kinematics(b.parents, b.offsets, b.local_rotvec, b.root_translation)

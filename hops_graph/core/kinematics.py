@@ -64,5 +64,5 @@ def joint_poses(parents, offsets, local_rotvec, root_translation) -> np.ndarray:
 
 
 def body_fk(body) -> tuple[np.ndarray, np.ndarray]:
-    """Forward kinematics of a :class:`~hops_graph.capture.BodyStream`."""
+    """Forward kinematics of a :class:`~hops_graph.core.capture.BodyStream`."""
     return forward_kinematics(body.parents, body.offsets, body.local_rotvec, body.root_translation)

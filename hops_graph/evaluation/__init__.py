@@ -1,0 +1,1 @@
+"""Evaluation: ``metrics`` computes every measure for every solver against a capture's ``gt/``."""
