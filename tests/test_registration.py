@@ -13,7 +13,7 @@ from hops_graph import config as cfgmod
 from hops_graph.reference import registration as reg
 from hops_graph.core.capture import BodyStream, Calibration, CameraStream, Capture, Meta
 from hops_graph.errors import ConfigError, SolverError
-from hops_graph.core.geometry import invert_pose, make_pose, rot_z, rotation_angle
+from hops_graph.core.geometry import interpolate_poses, invert_pose, make_pose, rot_z, rotation_angle
 
 BODY_HZ, CAM_HZ = 60.0, 30.0
 YAW_TRUE, T_TRUE = 0.7, np.array([3.2, -1.5, 0.0])
@@ -321,7 +321,7 @@ def test_estimate_head_camera_from_noisy_data():
 def test_interpolate_poses_hits_samples_and_is_nan_outside():
     T_world_head, _, _ = _head_camera_problem(1, n=50)
     t = np.arange(50) / CAM_HZ
-    P = reg.interpolate_poses(np.r_[t[[3, 10]], -1.0, 99.0], t, T_world_head[:, :3, 3], T_world_head[:, :3, :3])
+    P = interpolate_poses(t, T_world_head, np.r_[t[[3, 10]], -1.0, 99.0], outside="nan")
     assert np.allclose(P[:2], T_world_head[[3, 10]], atol=1e-12)
     assert np.isnan(P[2:]).all()
 

@@ -129,3 +129,33 @@ def sample_triangles(tri: np.ndarray, n: int, rng: np.random.Generator) -> np.nd
     u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
     t = tri[which]
     return t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
+
+
+def chordal_mean_rotation(Rs: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
+    """Chordal L2 mean of rotations (K,3,3): ``argmin_R sum_k w_k ||R - R_k||_F^2`` over SO(3).
+
+    The minimizer is the projection of the weighted mean matrix M onto SO(3):
+    ``M = U S V^T``, ``R = U diag(1, 1, det(U V^T)) V^T`` (Hartley et al., the paper's ref. [18]).
+    """
+    Rs = np.asarray(Rs, np.float64)
+    if Rs.ndim != 3 or Rs.shape[1:] != (3, 3) or len(Rs) == 0:
+        raise ValueError(f"Rs must have shape (K,3,3) with K >= 1, got {Rs.shape}")
+    if weights is None:
+        M = Rs.mean(axis=0)
+    else:
+        w = np.asarray(weights, np.float64)
+        if w.shape != (len(Rs),) or (w < 0).any() or not w.sum() > 0:
+            raise ValueError("weights must be (K,), >= 0, with a positive sum")
+        M = np.einsum("k,kij->ij", w, Rs) / w.sum()
+    U, _, Vt = np.linalg.svd(M)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt)) or 1.0])
+    return U @ D @ Vt
+
+
+
+def nearest_index(grid: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Index (...) of the sample of the sorted ``grid`` (N,) nearest to each query ``q`` (...);
+    a query half-way between two samples takes the later one."""
+    k = np.clip(np.searchsorted(grid, q), 0, len(grid) - 1)
+    prev = np.clip(k - 1, 0, len(grid) - 1)
+    return np.where(np.abs(grid[prev] - q) < np.abs(grid[k] - q), prev, k)

@@ -14,8 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.capture import ContactInterval, ObjectLocalizations
-from ..core.geometry import make_pose
-from .registration import chordal_mean_rotation
+from ..core.geometry import chordal_mean_rotation, make_pose
 
 log = logging.getLogger(__name__)
 
