@@ -29,6 +29,7 @@ from ..core.capture import BodyStream, Capture
 from ..errors import HopsError, SolverError
 from ..core.geometry import interpolate_poses, matrix_to_rotvec
 from .config import GraphConfig
+from .keys import describe, symbol
 from .problem import FAMILIES, Problem, build_problem, camera_factors, gated_inside, se3_interpolate
 from ..core.kinematics import forward_kinematics
 from .lm import levenberg_marquardt
@@ -66,12 +67,6 @@ def check_inputs(capture: Capture, cfg: GraphConfig) -> None:
             raise SolverError(f"{capture.path or capture.meta.name}/meta.json: body_roles has no '{role}'")
 
 
-_VARIABLE_NAMES = {"r": "the root pose at keyframe {i}", "h": "the head pose at keyframe {i}",
-                   "s": "an object's resting pose (rest span {i})", "o": "an object's pose {i} inside an interaction",
-                   "c": "contact point {i}", "d": "hand offset {i}", "W": "X^WZ (IMU world to scene)",
-                   "C": "X^IC (head to camera)", "t": "the camera-IMU time offset"}
-
-
 def describe_failure(solver: str, stage: str, e: BaseException, p: Problem | None = None) -> SolverError:
     """A GTSAM (or numerical) exception during ``stage`` as one line: the stage, the variable GTSAM
     names with its time, and the likely cause."""
@@ -80,10 +75,8 @@ def describe_failure(solver: str, stage: str, e: BaseException, p: Problem | Non
     where, t = "", None
     if m:
         c, i = m.group(1), int(m.group(2))
-        where = _VARIABLE_NAMES.get(c, "variable {c}{i}").format(c=c, i=i)
+        where = describe(c, i)
         if p is not None:
-            from .problem import symbol
-
             var = p.variables.get(symbol(c, i))
             if var is not None and np.isfinite(var.time):
                 t = float(var.time)

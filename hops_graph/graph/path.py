@@ -18,10 +18,12 @@ import numpy as np
 
 from factors import curvature as f_curvature
 from factors import imu as f_imu
+from factors import priors as f_priors
 from factors.noise import diagonal, robust
 
 from ..core.geometry import interpolate_poses, make_pose, rot_z
 from .config import CurvatureConfig, ImuConfig
+from .keys import ROOT, symbol
 from .lm import LMConfig, levenberg_marquardt
 
 DEG = np.pi / 180.0
@@ -74,7 +76,7 @@ def bend_path_graph(points_xy: np.ndarray, control_xy: np.ndarray, cfg: PathGrap
     rate_rot = np.array([ic.tilt_deg_per_sqrt_s, ic.tilt_deg_per_sqrt_s, ic.heading_deg_per_sqrt_s]) * DEG
     rate_pos = np.array([ic.horizontal_m_per_sqrt_s, ic.horizontal_m_per_sqrt_s, ic.vertical_m_per_sqrt_s])
     floor_rot, floor_pos = np.full(3, ic.floor_deg * DEG), np.full(3, ic.floor_m)
-    keys = [int(gtsam.symbol("r", k)) for k in range(len(kf))]
+    keys = [symbol(ROOT, k) for k in range(len(kf))]
     base = gtsam.NonlinearFactorGraph()
     values = gtsam.Values()
     for k, f in enumerate(kf):
@@ -83,8 +85,7 @@ def bend_path_graph(points_xy: np.ndarray, control_xy: np.ndarray, cfg: PathGrap
             sig = f_imu.step_sigmas(kt[k] - kt[k - 1], rate_rot, rate_pos, floor_rot, floor_pos)
             base.add(f_imu.imu_between_factor(keys[k - 1], keys[k], T[kf[k - 1]], T[f], sig))
     # the plane: height, roll and pitch of the first keyframe (the path is 2D)
-    base.add(gtsam.PriorFactorPose3(keys[0], gtsam.Pose3(T[kf[0]]),
-                                    diagonal([1e-3, 1e-3, 10.0, 100.0, 100.0, 1e-3])))
+    base.add(f_priors.pose_prior(keys[0], T[kf[0]], [1e-3, 1e-3, 10.0, 100.0, 100.0, 1e-3]))
     if cfg.curvature.enabled and len(kf) >= 3:
         noise = diagonal([cfg.curvature.sigma_m] * 2)
         psi = np.arctan2(T[kf, 1, 0], T[kf, 0, 0])
@@ -101,7 +102,7 @@ def bend_path_graph(points_xy: np.ndarray, control_xy: np.ndarray, cfg: PathGrap
         for r, k in zip(rows, near):
             # the control point seen from the keyframe: shifted by the path's motion from it to r
             offset = np.linalg.solve(T[kf[k]], np.append(np.append(p[r], 0.0), 1.0))[:3]
-            g.add(_position_prior(keys[k], offset, np.append(ctrl[r], 0.0),
+            g.add(f_priors.position_prior(keys[k], offset, np.append(ctrl[r], 0.0),
                                   robust(diagonal([cfg.pos_m] * 3), kernel, cfg.kernel_width)))
         return g
 
@@ -112,17 +113,3 @@ def bend_path_graph(points_xy: np.ndarray, control_xy: np.ndarray, cfg: PathGrap
     Gt = interpolate_poses(kt, G, t, outside="clip")
     return (Gt @ T)[:, :2, 3]
 
-
-def _position_prior(key: int, offset: np.ndarray, target: np.ndarray, noise):
-    """``T * offset = target`` (a point fixed in the keyframe's frame lands on the control point)."""
-    from factors._custom import custom_factor
-    from factors._lie import skew
-
-    def residual(P, jac=True):
-        R, pos = P.rotation().matrix(), P.translation()
-        r = R @ offset + pos - target
-        if not jac:
-            return r, None
-        return r, [np.hstack([-R @ skew(offset), R])]
-
-    return custom_factor(noise, [key], ("pose",), residual)

@@ -6,14 +6,9 @@ a :class:`Problem`, a list of :class:`Variable` (key, initial value, time of the
 it) and a list of :class:`Factor` (family, GTSAM factor, time of the latest keyframe it touches).
 Sorted by time they form a stream; all at once they are the batch graph.
 
-Variables (keys by ``gtsam.symbol``):
-- ``r``/``h`` k: root and head pose (Pose3, W) at keyframe k;
-- ``W``: X^WZ (IMU world -> scene), ``C``: X^IC (head -> camera), ``t``: camera-IMU time offset
-  (Vector1, s, ``t_body = t_camera + offset``);
-- ``s`` n: an object's resting pose, one per rest span (one for the whole capture if static);
-  ``o`` n: an object's pose at a keyframe inside an interaction;
-- ``c`` n: a contact point (Point3, object frame) per contact interval and hand;
-  ``d`` n: a hand offset (Point3, root frame) per contact keyframe and hand.
+Variables: the keys of :mod:`hops_graph.graph.keys` (root and head poses per keyframe, X^WZ, X^IC,
+the time offset, an object's resting pose per rest span (one for the whole capture if static) and
+its pose per keyframe inside an interaction, contact points, hand offsets).
 """
 from __future__ import annotations
 
@@ -33,6 +28,7 @@ from factors import hinge as f_hinge
 from factors import imu as f_imu
 from factors import link as f_link
 from factors import objects as f_objects
+from factors import priors as f_priors
 from factors.noise import diagonal, pose_sigmas, robust
 
 from ..reference.anchors import object_anchors
@@ -40,6 +36,7 @@ from ..core.capture import Capture, ContactInterval
 from ..errors import SolverError
 from ..core.geometry import interpolate_poses, make_pose
 from .config import GraphConfig
+from .keys import CONTACT_POINT, HAND_OFFSET, HEAD, HEAD_CAMERA, OBJECT, OFFSET, REST, ROOT, WORLD, symbol
 from ..core.kinematics import forward_kinematics
 from ..reference.registration import RegistrationResult
 
@@ -109,12 +106,6 @@ class Problem:
         for var in self.variables.values():
             v.insert(var.key, var.value)
         return v
-
-
-def symbol(c: str, i: int) -> int:
-    import gtsam
-
-    return int(gtsam.symbol(c, int(i)))
 
 
 # ----------------------------------------------------------------------------- pure helpers
@@ -211,8 +202,8 @@ def build_problem(capture: Capture, cfg: GraphConfig, reg: RegistrationResult) -
     x_z, R_z, Tz_root, Tz_head = imu_body_poses(capture)
     W0 = reg.T_world_imu
     p = Problem(capture, cfg, reg, kf, kt, Tz_root, Tz_head, x_z,
-                np.array([symbol("r", k) for k in range(K)]), np.array([symbol("h", k) for k in range(K)]),
-                symbol("W", 0), symbol("C", 0), symbol("t", 0), {}, eps, {})
+                np.array([symbol(ROOT, k) for k in range(K)]), np.array([symbol(HEAD, k) for k in range(K)]),
+                symbol(WORLD, 0), symbol(HEAD_CAMERA, 0), symbol(OFFSET, 0), {}, eps, {})
     b = _Builder(p)
 
     # --- body: root and head per keyframe, X^WZ, X^IC, time offset
@@ -225,15 +216,14 @@ def build_problem(capture: Capture, cfg: GraphConfig, reg: RegistrationResult) -
     b.var(p.key_offset, np.array([float(reg.camera_time_offset_s)]))
 
     wc, ic = cfg.world, cfg.imu
-    b.add("calibration", gtsam.PriorFactorPose3(p.key_world, gtsam.Pose3(W0), diagonal(pose_sigmas(
+    b.add("calibration", f_priors.pose_prior(p.key_world, W0, pose_sigmas(
         [wc.prior_tilt_deg * DEG, wc.prior_tilt_deg * DEG, wc.prior_heading_deg * DEG],
-        [wc.prior_horizontal_m, wc.prior_horizontal_m, wc.prior_vertical_m]))), kt[0])
+        [wc.prior_horizontal_m, wc.prior_horizontal_m, wc.prior_vertical_m])), kt[0])
     cc = cfg.camera
-    b.add("calibration", gtsam.PriorFactorPose3(p.key_head_camera, gtsam.Pose3(reg.T_head_camera), diagonal(
-        pose_sigmas(cc.head_camera_rot_deg * DEG, cc.head_camera_pos_m))), kt[0])
-    b.add("calibration", gtsam.PriorFactorVector(p.key_offset, np.array([float(reg.camera_time_offset_s)]),
-                                                 diagonal([cc.time_offset_s if cc.time_offset_s > 0 else 1e-9])),
-          kt[0])
+    b.add("calibration", f_priors.pose_prior(p.key_head_camera, reg.T_head_camera,
+                                             pose_sigmas(cc.head_camera_rot_deg * DEG, cc.head_camera_pos_m)), kt[0])
+    b.add("calibration", f_priors.vector_prior(p.key_offset, np.array([float(reg.camera_time_offset_s)]),
+                                               [cc.time_offset_s if cc.time_offset_s > 0 else 1e-9]), kt[0])
 
     rate_rot = np.array([ic.tilt_deg_per_sqrt_s, ic.tilt_deg_per_sqrt_s, ic.heading_deg_per_sqrt_s]) * DEG
     rate_pos = np.array([ic.horizontal_m_per_sqrt_s, ic.horizontal_m_per_sqrt_s, ic.vertical_m_per_sqrt_s])
@@ -290,7 +280,7 @@ def _objects(b: _Builder, capture: Capture, cfg: GraphConfig, reg: RegistrationR
             if static and j:
                 rest_keys.append(rest_keys[0])
                 continue
-            key = b.var(symbol("s", n_rest), gtsam.Pose3(init[j]))
+            key = b.var(symbol(REST, n_rest), gtsam.Pose3(init[j]))
             n_rest += 1
             rest_keys.append(key)
             b.add("gauge", f_objects.weak_prior(key, init[j], gauge_sig), 0.0)
@@ -306,7 +296,7 @@ def _objects(b: _Builder, capture: Capture, cfg: GraphConfig, reg: RegistrationR
                 fr = (p.kt[inside] - capture.body.t[ep.s]) / max(capture.body.t[ep.e] - capture.body.t[ep.s], 1e-9)
                 T_init = se3_interpolate(init[j], init[j + 1] if anchors[j + 1] is not None else init[j], fr)
                 for m, k in enumerate(inside):
-                    keys[k] = b.var(symbol("o", n_obj), gtsam.Pose3(T_init[m]))
+                    keys[k] = b.var(symbol(OBJECT, n_obj), gtsam.Pose3(T_init[m]))
                     n_obj += 1
                     b.add("gauge", f_objects.weak_prior(int(keys[k]), T_init[m], gauge_sig), p.kt[k])
             chain = np.flatnonzero((frames >= ep.s) & (frames <= ep.e))
@@ -355,8 +345,6 @@ def _anchor_factors(b: _Builder, name, obj, eps, rest_keys, anchors, cfg: GraphC
 
 
 def _contacts(b: _Builder, capture: Capture, cfg: GraphConfig) -> None:
-    import gtsam
-
     p, cc = b.p, cfg.contact
     from ..reference.hops import interval_frames
 
@@ -375,13 +363,12 @@ def _contacts(b: _Builder, capture: Capture, cfg: GraphConfig) -> None:
                           np.concatenate([p.x_z[p.kf[ks], j], np.ones((len(ks), 1))], axis=1))[:, :3]
             T_root0 = p.variables[int(p.root_keys[ks[0]])].value
             T_obj0 = p.variables[int(okeys[ks[0]])].value
-            key_c = b.var(symbol("c", n_c), np.asarray(T_obj0.transformTo(T_root0.transformFrom(h[0])), np.float64))
+            key_c = b.var(symbol(CONTACT_POINT, n_c), np.asarray(T_obj0.transformTo(T_root0.transformFrom(h[0])), np.float64))
             n_c += 1
-            b.add("gauge", gtsam.PriorFactorPoint3(key_c, p.variables[key_c].value,
-                                                   gtsam.noiseModel.Isotropic.Sigma(3, 100.0)), p.kt[ks[0]])
+            b.add("gauge", f_priors.point_prior(key_c, p.variables[key_c].value, 100.0), p.kt[ks[0]])
             dkeys = np.full(K, -1, np.int64)
             for m, k in enumerate(ks):
-                dkeys[k] = b.var(symbol("d", n_d), np.zeros(3))
+                dkeys[k] = b.var(symbol(HAND_OFFSET, n_d), np.zeros(3))
                 n_d += 1
                 b.add("hand", f_hand.offset_prior(int(dkeys[k]), cc.hand_bound_m), p.kt[k])
                 if m:

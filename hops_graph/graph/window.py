@@ -40,6 +40,8 @@ import numpy as np
 from ..core.capture import Capture
 from .batch import assemble, calibration_stats, family_errors, family_graphs, prepare, solver_stage
 from .config import GraphConfig
+from .keys import CONTACT_POINT, HEAD, OBJECT, REST, ROOT, letter
+from .keys import read as read_key
 from .problem import Problem, camera_factors, gated_inside
 from .lm import LMConfig, levenberg_marquardt
 from ..result import SolveResult
@@ -121,7 +123,7 @@ class FixedLagSmoother:
                     self.key_factors.get(int(key), set()).discard(i)
 
     def estimate(self, key: int):
-        return self.final[key] if key in self.final else _read(self.values, key)
+        return self.final[key] if key in self.final else read_key(self.values, key)
 
     def update(self, t: float, marginalize: bool = True, lm: LMConfig | None = None) -> list[int]:
         """Solve the window (with ``lm``, default the smoother's), then marginalize what is older
@@ -172,7 +174,7 @@ class FixedLagSmoother:
         for i in ids:
             sub.add(self.factors[i])
         for k in keys:
-            self.final[k] = _read(self.values, k)
+            self.final[k] = read_key(self.values, k)
         if ids:
             lin = sub.linearize(self.values)
             order = gtsam.Ordering()
@@ -195,19 +197,8 @@ class FixedLagSmoother:
                     continue
                 lp = gtsam.Values()
                 for key in f.keys():
-                    lp.insert(int(key), _read(self.values, int(key)))
+                    lp.insert(int(key), read_key(self.values, int(key)))
                 self._add_factor(gtsam.LinearContainerFactor(f, lp))
-
-
-def _read(values, key: int):
-    import gtsam
-
-    c = chr(gtsam.Symbol(key).chr())
-    if c in ("c", "d"):
-        return np.asarray(values.atPoint3(key), np.float64)
-    if c == "t":
-        return np.asarray(values.atVector(key), np.float64)
-    return values.atPose3(key)
 
 
 class _Initializer:
@@ -237,26 +228,26 @@ class _Initializer:
         import gtsam
 
         p = self.p
-        c = chr(gtsam.Symbol(key).chr())
+        c = letter(key)
         var = p.variables[key].value
-        if c == "r":
+        if c == ROOT:
             k = self.kindex[key]
             prev = self._known(int(p.root_keys[k - 1]), new) if k > 0 else None
             if prev is not None:
                 return prev.compose(gtsam.Pose3(np.linalg.solve(p.Tz_root[p.kf[k - 1]], p.Tz_root[p.kf[k]])))
-        elif c == "h":
+        elif c == HEAD:
             k = self.kindex[key]
             root = self._known(int(p.root_keys[k]), new)
             if root is not None:
                 return root.compose(gtsam.Pose3(np.linalg.solve(p.Tz_root[p.kf[k]], p.Tz_head[p.kf[k]])))
-        elif c in ("o", "s"):
+        elif c in (OBJECT, REST):
             for keys in p.object_keys.values():
                 idx = np.flatnonzero(keys == key)
                 if len(idx) and idx[0] > 0 and keys[idx[0] - 1] != key:
                     prev = self._known(int(keys[idx[0] - 1]), new)
                     if prev is not None:
                         return prev
-        elif c == "c" and key in self.contact_of:
+        elif c == CONTACT_POINT and key in self.contact_of:
             kr, ko = self.contact_of[key][:2]
             R, O = self._known(kr, new), self._known(ko, new)
             if R is not None and O is not None:
@@ -275,8 +266,6 @@ def stream(p: Problem, factors, cfg: GraphConfig,
     window when its time (camera clock plus the current estimate of the time offset) is reached,
     attached to its keyframe at that estimate; at the end of the warm-up the localizations in the
     window are attached again at the calibrated offset."""
-    import gtsam
-
     wc = cfg.window
     cam = p.capture.camera
     cam_order = np.flatnonzero(cam.gated(cfg.camera.gate))
@@ -337,7 +326,7 @@ def stream(p: Problem, factors, cfg: GraphConfig,
     def feed(batch, t):
         new: dict[int, object] = {}
         fresh = sorted({int(q) for f in batch for q in f.factor.keys()} - known,
-                       key=lambda q: {"r": 0, "h": 1}.get(chr(gtsam.Symbol(q).chr()), 2))
+                       key=lambda q: {ROOT: 0, HEAD: 1}.get(letter(q), 2))
         for q in fresh:
             new[q] = init.value(q, new)
         known.update(fresh)
@@ -494,7 +483,7 @@ def solve_window(capture: Capture, cfg: GraphConfig) -> SolveResult:
         every.insert(key, v)
     for key in sm.values.keys():
         if not every.exists(key):
-            every.insert(key, _read(sm.values, int(key)))
+            every.insert(key, read_key(sm.values, int(key)))
     if every.size() == len(p.variables):
         fams = family_graphs(p.factors + camera_factors(p, float(final.atVector(p.key_offset)[0]), cfg.camera.kernel))
         stats["error_before"] = family_errors(fams, p.values())
