@@ -694,7 +694,7 @@ if st is not None:
         if (data, n) in _BOMBS:
             return _BOMBS[data, n]
         line = raw.splitlines(keepends=True)[1]
-        comp = __import__("zlib").compressobj(1, 8, 31)
+        comp = __import__("zlib").compressobj(9, 8, 31)
         parts = [comp.compress(raw)]
         blk = line * (2**20 // len(line))
         for _ in range(n // len(blk)):
@@ -965,7 +965,7 @@ if st is not None:
 
     def _reparses(kind: str, b) -> bool:
         """Whether a damaged file can take a second structural damage of its kind."""
-        if not isinstance(b, bytes):
+        if not isinstance(b, bytes) or len(b) > 200_000:  # not on bombs: slow to unpack here
             return False
         try:
             if kind == "json":
