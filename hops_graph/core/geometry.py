@@ -152,7 +152,6 @@ def chordal_mean_rotation(Rs: np.ndarray, weights: np.ndarray | None = None) -> 
     return U @ D @ Vt
 
 
-
 def nearest_index(grid: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Index (...) of the sample of the sorted ``grid`` (N,) nearest to each query ``q`` (...);
     a query half-way between two samples takes the later one."""
