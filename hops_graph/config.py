@@ -239,7 +239,11 @@ def resolve(default: Any, file: str | Path | None = None, sets: list[str] | None
     """Defaults, then the file, then ``key=value`` overrides."""
     cfg = default
     if file is not None:
-        cfg = merge(cfg, load_file(file))
+        data = load_file(file)
+        try:
+            cfg = merge(cfg, data)
+        except ConfigError as e:  # name the file the bad key came from
+            raise ConfigError(f"{file}: {e}") from None
     if sets:
         cfg = merge(cfg, parse_set_options(sets))
     return cfg

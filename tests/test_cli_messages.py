@@ -60,3 +60,11 @@ def test_an_unsafe_object_name_option_is_refused(tmp_path, capsys, name):
     assert main(["import", "ireplica", str(door), str(motion), "--model", str(model),
                  "--opt", f"object_name={name}", "--out", str(tmp_path / "cap")]) == 2
     assert "--opt object_name" in _one_error_line(capsys)
+
+
+def test_a_bad_key_in_a_config_file_names_the_file(tiny_capture, tmp_path, capsys):
+    cfg = tmp_path / "mine.toml"
+    cfg.write_text("hand_bound_m = 3\n")
+    assert main(["run", str(tiny_capture), "--config", str(cfg), "--out", str(tmp_path / "r")]) == 2
+    line = _one_error_line(capsys)
+    assert "mine.toml" in line and "hand_bound_m" in line
