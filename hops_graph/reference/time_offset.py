@@ -3,6 +3,9 @@
 :func:`register_imu_to_world` runs one RANSAC XY fit (:mod:`hops_graph.reference.ransac_xy`) per
 candidate ``camera_time_offset`` (``t_body = t_camera + offset``) on the same frames and the same
 2-point samples, and ranks the offsets by inlier count, then inlier RMS (or by the MSAC cost).
+
+:func:`register_imu_to_world` spans 77 lines, 27 of them its signature and docstring (about 50
+of code: checks, the shared frames and samples, the fits, the ranking, the result).
 """
 from __future__ import annotations
 
