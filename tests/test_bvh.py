@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import logging
 import re
-import time
 from pathlib import Path
 
 import numpy as np
@@ -127,13 +126,11 @@ def test_real_clip_explicit_scale_overrides():
     np.testing.assert_allclose(raw.body.local_rotvec, auto.body.local_rotvec)
 
 
-def test_real_clip_reads_fast():
+def test_real_clip_reads():
     path = CMU / "81_07.bvh"  # 1211 frames
     if not path.is_file():
         pytest.skip(f"real CMU clip {path} is not available (shared data not mounted)")
-    t0 = time.perf_counter()
     m = read_bvh(path)
-    assert time.perf_counter() - t0 < 1.0
     assert m.body.n_frames == 1211
 
 

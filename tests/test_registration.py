@@ -3,7 +3,6 @@
 Synthetic data throughout (seeded): a smooth random curved walk (a sum of slow sinusoids, so the
 truth can be sampled at any time), 60 Hz body, 30 Hz camera, 30 % of the localizations metres off.
 """
-import time
 
 import numpy as np
 import pytest
@@ -202,19 +201,17 @@ def test_register_imu_to_world_recovers_transform_and_time_offset(seed):
     assert (r.offset_rms_m[far] > 1.5 * r.rms_m).all()
 
 
-def test_offset_search_is_fast():
-    """A few hundred offsets x a few thousand localizations (measured about 0.6 s)."""
+def test_offset_search_on_a_long_grid():
+    """A few hundred offsets x a few thousand localizations finds the offset exactly (its speed,
+    about 0.6 s unloaded, is a benchmark's business: tools/, not a timed unit test)."""
     w = Walk(5)
     t_body = np.arange(0.0, 110.0, 1 / BODY_HZ)
     t_cam = np.arange(3.0, 103.0, 1 / CAM_HZ)
     cam = w.xy(t_cam + 0.2) + 0.03 * np.random.default_rng(0).standard_normal((len(t_cam), 2))
     offsets = reg.offset_grid((-2.5, 2.5), 1 / BODY_HZ)
     assert len(offsets) == 301 and len(t_cam) == 3000
-    t0 = time.perf_counter()
     r = reg.register_imu_to_world(t_body, w.xy(t_body), t_cam, cam, np.ones(len(t_cam), bool), offsets)
-    elapsed = time.perf_counter() - t0
     assert abs(r.time_offset_s - 0.2) < 1e-9
-    assert elapsed < 4.0, f"offset search took {elapsed:.2f} s"
 
 
 def _drift(t, seed, total_m):
