@@ -8,9 +8,12 @@
 - :mod:`factors.contact`: hand at a point fixed in the object frame during a contact;
 - :mod:`factors.hinge`, :mod:`factors.floor`: the object's physical constraints;
 - :mod:`factors.objects`: anchors from the object's localizations, static rest spans;
-- :mod:`factors.hand`: bounded, smooth hand offsets (the arm correction).
+- :mod:`factors.hand`: bounded, smooth hand offsets (the arm correction);
+- :mod:`factors.priors`: calibration and gauge priors, control points of the path graph.
 
-Custom factors are pure residual functions (``*_residual``, analytic Jacobians in GTSAM's local
-coordinates, see :mod:`factors._lie`) wrapped as ``gtsam.CustomFactor``; where GTSAM has the
+Custom factors are pure residual functions of one signature,
+``(r, J) = *_residual(*variables, *parameters, jac=...)`` (analytic Jacobians in GTSAM's local
+coordinates, see :mod:`factors._lie`; None for J when ``jac`` is false), wrapped as
+``gtsam.CustomFactor``; where GTSAM has the
 residual in C++ (between and prior factors) the family builds that factor instead.
 """

@@ -2,8 +2,10 @@
 
 ``residual(*variables, jac=True) -> (r, [J_1, ..., J_k])`` receives the factor's variables
 (Pose3 objects or numpy vectors, in key order) and returns the residual and one Jacobian per key
-in local coordinates (it may return None for the Jacobians when called with ``jac=False``, as
-GTSAM does for an error evaluation). GTSAM 4.3 crashes if any ``H[i]`` is left unset, so every one is filled.
+in local coordinates, or None for the Jacobians when called with ``jac=False`` (as GTSAM does
+for an error evaluation). Every family's pure residual has the same shape,
+``(r, J) = f(*variables, *parameters, jac=...)`` (``jac`` keyword-only, default true). GTSAM 4.3
+crashes if any ``H[i]`` is left unset, so every one is filled.
 """
 from __future__ import annotations
 

@@ -21,7 +21,7 @@ from ._custom import custom_factor
 from ._lie import skew, so3_jr_inv
 
 
-def camera_residual(H, C, tau: np.ndarray, Z, D0, xi: np.ndarray, tau0: float, jac: bool = True):
+def camera_residual(H, C, tau: np.ndarray, Z, D0, xi: np.ndarray, tau0: float, *, jac: bool = True):
     """Residual (6,) and Jacobians w.r.t. H (6x6), C (6x6), tau (6x1) (None when ``jac`` is
     false). H, C, Z, D0: gtsam.Pose3; ``xi`` (6,) the twist, ``tau0`` the offset of D0, s."""
     import gtsam
@@ -63,7 +63,7 @@ def camera_factor(key_head: int, key_head_camera: int, key_offset: int, T_world_
     xi = np.asarray(xi, np.float64).copy()
     tau0 = float(tau0)
 
-    def residual(H, C, tau, jac=True):
-        return camera_residual(H, C, tau, Z, D0p, xi, tau0, jac)
+    def residual(H, C, tau, *, jac=True):
+        return camera_residual(H, C, tau, Z, D0p, xi, tau0, jac=jac)
 
     return custom_factor(noise, [key_head, key_head_camera, key_offset], ("pose", "pose", "vector"), residual)

@@ -18,7 +18,7 @@ from ._custom import custom_factor
 from ._lie import yaw_and_gradient
 
 
-def curvature_residual(P0, P1, P2, a_imu: np.ndarray, psi_imu: float, jac: bool = True):
+def curvature_residual(P0, P1, P2, a_imu: np.ndarray, psi_imu: float, *, jac: bool = True):
     p0, p1, p2 = P0.translation(), P1.translation(), P2.translation()
     R1 = P1.rotation().matrix()
     a = (p2 - 2.0 * p1 + p0)[:2]
@@ -48,7 +48,7 @@ def curvature_factor(k0: int, k1: int, k2: int, p_imu: np.ndarray, psi1_imu: flo
     a_imu = (p[2] - 2.0 * p[1] + p[0])[:2].copy()
     psi = float(psi1_imu)
 
-    def residual(P0, P1, P2, jac=True):
-        return curvature_residual(P0, P1, P2, a_imu, psi, jac)
+    def residual(P0, P1, P2, *, jac=True):
+        return curvature_residual(P0, P1, P2, a_imu, psi, jac=jac)
 
     return custom_factor(noise, [k0, k1, k2], ("pose", "pose", "pose"), residual)

@@ -17,11 +17,15 @@ from ._lie import skew
 _EZ = np.array([0.0, 0.0, 1.0])
 
 
-def floor_residual(S, O, jac=True):
+def floor_residual(S, O, *, jac: bool = True):
+    """Residual (4,) and Jacobians w.r.t. S (4x6) and O (4x6) (None when ``jac`` is false). S, O:
+    gtsam.Pose3."""
     R_S, p_S = S.rotation().matrix(), np.asarray(S.translation())
     R_O, p_O = O.rotation().matrix(), np.asarray(O.translation())
     g_S, g_O = R_S.T @ _EZ, R_O.T @ _EZ
     r = np.concatenate([[p_O[2] - p_S[2]], g_O - g_S])
+    if not jac:
+        return r, None
     J_S = np.zeros((4, 6))
     J_S[0, 3:] = -R_S[2, :]
     J_S[1:, :3] = -skew(g_S)

@@ -16,12 +16,16 @@ from ._custom import custom_factor
 from ._lie import skew
 
 
-def hinge_residual(S, O, p_h: np.ndarray, a: np.ndarray):
+def hinge_residual(S, O, p_h: np.ndarray, a: np.ndarray, *, jac: bool = True):
+    """Residual (6,) and Jacobians w.r.t. S (6x6) and O (6x6) (None when ``jac`` is false). S, O:
+    gtsam.Pose3; ``p_h`` (3,) a point on the axis (m, W), ``a`` (3,) its unit direction."""
     R_S, p_S = S.rotation().matrix(), np.asarray(S.translation())
     R_O, p_O = O.rotation().matrix(), np.asarray(O.translation())
     u = R_S.T @ (p_h - p_S)
     b = R_S.T @ a
     r = np.concatenate([R_O @ u + p_O - p_h, R_O @ b - a])
+    if not jac:
+        return r, None
     J_S = np.zeros((6, 6))
     J_S[:3, :3] = R_O @ skew(u)
     J_S[:3, 3:] = -R_O
@@ -38,7 +42,7 @@ def hinge_factor(key_rest: int, key_object: int, point: np.ndarray, axis: np.nda
     a = np.asarray(axis, np.float64)
     a = a / np.linalg.norm(a)
 
-    def residual(S, O, jac=True):
-        return hinge_residual(S, O, p_h, a)
+    def residual(S, O, *, jac=True):
+        return hinge_residual(S, O, p_h, a, jac=jac)
 
     return custom_factor(noise, [key_rest, key_object], ("pose", "pose"), residual)

@@ -56,7 +56,7 @@ def position_residual(P, offset: np.ndarray, target: np.ndarray, *, jac: bool = 
 def position_prior(key: int, offset: np.ndarray, target: np.ndarray, noise):
     """``T * offset = target`` (a point fixed in the pose's frame lands on the target, both (3,), m)."""
 
-    def residual(P, jac=True):
+    def residual(P, *, jac=True):
         return position_residual(P, offset, target, jac=jac)
 
     return custom_factor(noise, [key], ("pose",), residual)

@@ -6,7 +6,7 @@ import gtsam
 import numpy as np
 import pytest
 
-from factors import camera, contact, curvature, floor, hand, hinge, imu, link, objects
+from factors import camera, contact, curvature, floor, hand, hinge, imu, link, objects, priors
 from factors._lie import so3_exp, so3_jr_inv, so3_log, yaw_and_gradient
 from factors.noise import robust
 from hops_graph.graph.lm import levenberg_marquardt
@@ -39,13 +39,18 @@ def numeric_jacobians(fn, args, eps=1e-6):
             lo = list(args)
             hi[i] = perturb(a, d)
             lo[i] = perturb(a, -d)
-            cols.append((fn(*hi)[0] - fn(*lo)[0]) / (2 * eps))
+            cols.append((fn(*hi, jac=False)[0] - fn(*lo, jac=False)[0]) / (2 * eps))
         out.append(np.stack(cols, axis=1))
     return out
 
 
 def check_jacobians(fn, args, tol=1e-6):
-    r, J = fn(*args)
+    """``fn`` has the one residual signature of :mod:`factors`: ``(r, J) = fn(*variables, jac=...)``,
+    the same ``r`` either way and ``J`` None without ``jac``."""
+    r, J = fn(*args, jac=True)
+    r0, J0 = fn(*args, jac=False)
+    assert J0 is None
+    np.testing.assert_array_equal(r0, r)
     Jn = numeric_jacobians(fn, args)
     assert len(J) == len(args)
     for Ja, Jb in zip(J, Jn):
@@ -100,7 +105,7 @@ def test_camera_jacobians_and_zero_at_truth():
         r, _ = camera.camera_residual(H, C, tau, Z, D0, xi, tau0)
         assert np.abs(r).max() < 1e-12
         Zoff = Z.compose(rand_pose(rng, 0.3))
-        fn = lambda H, C, tau: camera.camera_residual(H, C, tau, Zoff, D0, xi, tau0)  # noqa: E731
+        fn = lambda H, C, tau, jac: camera.camera_residual(H, C, tau, Zoff, D0, xi, tau0, jac=jac)  # noqa: E731
         check_jacobians(fn, [H, C, tau])
 
 
@@ -177,7 +182,7 @@ def test_curvature_jacobians_zero_at_truth_and_rigid_motion_invariance():
     r, _ = curvature.curvature_residual(*Q, (p_imu[2] - 2 * p_imu[1] + p_imu[0])[:2], psi1)
     assert np.abs(r).max() < 1e-12
     a = rng.normal(size=2)
-    fn = lambda A, B, C: curvature.curvature_residual(A, B, C, a, 0.3)  # noqa: E731
+    fn = lambda A, B, C, jac: curvature.curvature_residual(A, B, C, a, 0.3, jac=jac)  # noqa: E731
     check_jacobians(fn, P)
 
 
@@ -210,7 +215,7 @@ def test_contact_jacobians_zero_at_truth_and_tiny_problem():
     c = O.transformTo(R.transformFrom(h + d))
     r, _ = contact.contact_residual(R, O, c, d, h)
     assert np.abs(r).max() < 1e-12
-    fn = lambda R, O, c, d: contact.contact_residual(R, O, c, d, h)  # noqa: E731
+    fn = lambda R, O, c, d, jac: contact.contact_residual(R, O, c, d, h, jac=jac)  # noqa: E731
     check_jacobians(fn, [R, O, c + 0.1, d])
     # known optimum: root and object fixed, offsets bounded: the contact point is the hand
     g = gtsam.NonlinearFactorGraph()
@@ -266,7 +271,7 @@ def test_hinge_jacobians_zero_at_truth_and_tiny_problem():
     S, O, p_h, a = hinge_truth(rng, 0.8)
     r, _ = hinge.hinge_residual(S, O, p_h, a)
     assert np.abs(r).max() < 1e-12
-    fn = lambda S, O: hinge.hinge_residual(S, O, p_h, a)  # noqa: E731
+    fn = lambda S, O, jac: hinge.hinge_residual(S, O, p_h, a, jac=jac)  # noqa: E731
     check_jacobians(fn, [S, O.compose(rand_pose(rng, 0.1))])
     # known optimum: a pose off the hinge, pulled by a weak prior: it lands on the hinge circle
     g = gtsam.NonlinearFactorGraph()
@@ -408,3 +413,47 @@ def test_noise_helpers_refuse_bad_values():
         diagonal([0.1, 0.0])
     with pytest.raises(ValueError):
         robust(gtsam.noiseModel.Isotropic.Sigma(3, 1.0), "tukey", 1.0)
+
+
+# ----------------------------------------------------------------------------- priors
+def test_position_prior_jacobians_zero_at_truth_and_tiny_problem():
+    rng = np.random.default_rng(RNG_SEED)
+    P = rand_pose(rng)
+    offset = rng.normal(size=3)
+    target = np.asarray(P.transformFrom(offset))
+    r, _ = priors.position_residual(P, offset, target)
+    assert np.abs(r).max() < 1e-12
+    fn = lambda P, jac: priors.position_residual(P, offset, target + 0.1, jac=jac)  # noqa: E731
+    check_jacobians(fn, [P])
+    # known optimum: a pose with a tight rotation prior, pulled to the target by its point
+    g = gtsam.NonlinearFactorGraph()
+    g.add(priors.position_prior(0, offset, target, gtsam.noiseModel.Isotropic.Sigma(3, 1e-3)))
+    g.add(gtsam.PriorFactorPose3(0, gtsam.Pose3(P.rotation(), np.zeros(3)),
+                                 gtsam.noiseModel.Diagonal.Sigmas([1e-4] * 3 + [1e3] * 3)))
+    v = gtsam.Values()
+    v.insert(0, P.compose(gtsam.Pose3(gtsam.Rot3(), [0.3, -0.2, 0.1])))
+    out = levenberg_marquardt(g, v).values.atPose3(0)
+    assert out.equals(P, 1e-4)
+
+
+def test_prior_families_are_the_cpp_priors():
+    """The calibration and gauge priors are GTSAM's C++ priors: zero at their value, the same
+    error as the raw factor elsewhere."""
+    rng = np.random.default_rng(RNG_SEED)
+    T = rand_pose(rng)
+    v = gtsam.Values()
+    v.insert(0, T.compose(rand_pose(rng, 0.1)))
+    v.insert(1, np.array([0.3]))
+    v.insert(2, rng.normal(size=3))
+    sig = [0.1, 0.2, 0.3, 1.0, 2.0, 3.0]
+    pairs = [(priors.pose_prior(0, T.matrix(), sig),
+              gtsam.PriorFactorPose3(0, T, gtsam.noiseModel.Diagonal.Sigmas(sig))),
+             (priors.vector_prior(1, np.array([0.1]), [0.05]),
+              gtsam.PriorFactorVector(1, np.array([0.1]), gtsam.noiseModel.Diagonal.Sigmas([0.05]))),
+             (priors.point_prior(2, np.zeros(3), 100.0),
+              gtsam.PriorFactorPoint3(2, np.zeros(3), gtsam.noiseModel.Isotropic.Sigma(3, 100.0)))]
+    for ours, raw in pairs:
+        assert ours.error(v) == raw.error(v) > 0
+    at = gtsam.Values()
+    at.insert(0, T)
+    assert priors.pose_prior(0, T.matrix(), sig).error(at) < 1e-20

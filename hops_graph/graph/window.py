@@ -256,16 +256,43 @@ class _Initializer:
         return var
 
 
+class WindowStream:
+    """One run of the window over ``p``: iterate it (once) for the estimates, in the order of
+    :func:`stream`. During and after the iteration ``smoother`` is the run's
+    :class:`FixedLagSmoother` (the final window and each marginalized variable's value); after it
+    ``stats`` holds the run's figures (updates, update times in ms, LM iterations, factors left in
+    the window, the warm-up's length in s and its marginal sigmas)."""
+
+    def __init__(self, p: Problem, factors, cfg: GraphConfig):
+        self.p, self.factors, self.cfg = p, factors, cfg
+        self.smoother: FixedLagSmoother | None = None
+        self.stats: dict = {}
+
+    def __iter__(self) -> Iterator[KeyframeEstimate | ObjectEstimate]:
+        return _run(self)
+
+
 def stream(p: Problem, factors, cfg: GraphConfig,
            stats: dict | None = None) -> Iterator[KeyframeEstimate | ObjectEstimate]:
     """Feed the problem in time order; yield each keyframe's body estimate and each object pose
     once, when its variables leave the window (the rest at the end), in keyframe order for the
-    body and for each object. ``stats``, when given, receives the run's figures.
+    body and for each object. ``stats``, when given, receives the run's figures
+    (:attr:`WindowStream.stats`; use :class:`WindowStream` to keep the smoother as well).
 
     ``factors`` are the problem's factors without the camera's: a camera localization enters the
     window when its time (camera clock plus the current estimate of the time offset) is reached,
     attached to its keyframe at that estimate; at the end of the warm-up the localizations in the
     window are attached again at the calibrated offset."""
+    run = WindowStream(p, factors, cfg)
+    yield from run
+    if stats is not None:
+        stats.update(run.stats)
+
+
+def _run(run: WindowStream) -> Iterator[KeyframeEstimate | ObjectEstimate]:
+    """The body of :func:`stream` (one long loop: the warm-up, the camera's arrival by the current
+    time offset and the emission are steps of the same time walk, kept together to read in order)."""
+    p, factors, cfg = run.p, run.factors, run.cfg
     wc = cfg.window
     cam = p.capture.camera
     cam_order = np.flatnonzero(cam.gated(cfg.camera.gate))
@@ -282,7 +309,7 @@ def stream(p: Problem, factors, cfg: GraphConfig,
     for key in (p.key_head_camera, p.key_offset):
         last_use[key] = np.inf
     _hold_interactions(p, factors, last_use, wc)
-    sm = FixedLagSmoother(wc.lag_s, replace_lm(cfg.lm, wc.iterations), last_use)
+    sm = run.smoother = FixedLagSmoother(wc.lag_s, replace_lm(cfg.lm, wc.iterations), last_use)
     init = _Initializer(p, sm, factors)
     K = len(p.kf)
     own = _own_keys(p)
@@ -388,13 +415,10 @@ def stream(p: Problem, factors, cfg: GraphConfig,
     for k in np.flatnonzero(~emitted):
         yield emit(int(k))
     yield from objects_ready(final_only=False)
-    if stats is not None:
-        ut = np.array(sm.update_times) if sm.update_times else np.zeros(1)
-        stats.update({"updates": len(sm.update_times), "update_ms_mean": float(1e3 * ut.mean()),
-                      "update_ms_max": float(1e3 * ut.max()), "iterations": sm.iterations,
-                      "window_factors_end": len(sm.factors), "warmup_s": warm_at,
-                      "warmup_sigmas": warm_sigma})
-        stats["_smoother"] = sm
+    ut = np.array(sm.update_times) if sm.update_times else np.zeros(1)
+    run.stats = {"updates": len(sm.update_times), "update_ms_mean": float(1e3 * ut.mean()),
+                 "update_ms_max": float(1e3 * ut.max()), "iterations": sm.iterations,
+                 "window_factors_end": len(sm.factors), "warmup_s": warm_at, "warmup_sigmas": warm_sigma}
 
 
 def _own_keys(p: Problem) -> list[list[int]]:
@@ -453,22 +477,22 @@ def solve_window(capture: Capture, cfg: GraphConfig) -> SolveResult:
     root_kf = np.zeros((K, 4, 4))
     obj_kf = {name: np.zeros((K, 4, 4)) for name in p.object_keys}
     offs = {ik: np.zeros((K, 3)) for ik in p.offset_keys}
-    run: dict = {}
-    for est in stream(p, p.factors, cfg, run):
+    run = WindowStream(p, p.factors, cfg)
+    for est in run:
         if isinstance(est, ObjectEstimate):
             obj_kf[est.name][est.k] = est.T_world_object
             continue
         root_kf[est.k] = est.root
         for ik, d in est.offsets.items():
             offs[ik][est.k] = d
-    sm = run.pop("_smoother")
+    sm = run.smoother
     t3 = time.perf_counter()
     times["solve"] = t3 - t2
     duration = float(capture.body.t[-1] - capture.body.t[0])
     stats = {"keyframes": K, "variables": len(p.variables), "camera_factors": n_cams,
              "lag_s": cfg.window.lag_s, "update_s": cfg.window.update_s,
              "realtime_factor": duration / max(times["solve"], 1e-9),
-             "registration": {"estimated": list(reg.estimated)}, **run}
+             "registration": {"estimated": list(reg.estimated)}, **run.stats}
     import gtsam
 
     final = gtsam.Values(sm.values)
