@@ -29,8 +29,6 @@ from .safe_pickle import check_structure
 #: One logger for every importer module (their messages read ``hops_graph.io.importers: ...``).
 log = logging.getLogger("hops_graph.io.importers")
 
-KINDS: tuple[str, ...] = ("hps", "ireplica", "aria", "tum", "bvh", "amass")
-
 #: Change of basis from SMPL's body axes (x left, y up, z forward) to ours (x forward, y left,
 #: z up): ``v_ours = SMPL_TO_OURS @ v_smpl``. The same matrix turns a y-up world z up.
 SMPL_TO_OURS: np.ndarray = Y_UP_TO_Z_UP.copy()

@@ -90,7 +90,7 @@ from .bounded_text import (_BoundedGzip, _check_gzip, _open_text, _read_csv_colu
 from .clocks import _SEPARATE_CLOCKS, CLOCK_RULES, _shift_object, align_clocks, clock_rule  # noqa: F401
 from .hps import read_hps_camera, read_hps_motion  # noqa: F401
 from .import_common import (CAMERA_RATE_HZ, DEFAULT_HEIGHT_M, DURATION_MISMATCH, HEIGHT_RANGE_M,  # noqa: F401
-                            HPS_RATE_HZ, KINDS, MAX_TEXT_BYTES, NO_CAMERA, NO_CONTACTS, NO_OBJECTS, NO_SCENE,
+                            HPS_RATE_HZ, MAX_TEXT_BYTES, NO_CAMERA, NO_CONTACTS, NO_OBJECTS, NO_SCENE,
                             PICKLE_EXTENSIONS, POINT_EXTENSIONS, QUAT_NORM_TOLERANCE, SCALE_RANGE, SMPL_TO_OURS,
                             _PARSE_ERRORS, ImportReport, _a, _check_increasing, _check_span, _describe,
                             _drop_repeats, _fail, _file_size, _frame_times, _is_number, _number, _numbers,
@@ -104,6 +104,9 @@ from .kinds import (ASSEMBLERS, Assembly, _body_option, _by_extension, _ireplica
                     _subsample)
 from .points import read_model, read_points  # noqa: F401
 from .tum import read_tum  # noqa: F401
+
+#: The import kinds, in the order of the registry of assemblers.
+KINDS: tuple[str, ...] = tuple(ASSEMBLERS)
 from .smpl import MAX_ROTVEC_RAD, SmplMotion, _as_float_array, _smpl_arrays, smpl_to_body  # noqa: F401
 
 

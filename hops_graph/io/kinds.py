@@ -230,7 +230,9 @@ def _ireplica_objects(files: list[Path], opts: dict, streams: dict[str, str]) ->
     return out
 
 
-#: The assembler of each import kind (:data:`hops_graph.io.import_common.KINDS`, same order).
+#: The assembler of each import kind; its order is :data:`hops_graph.io.importers.KINDS`. A new kind adds
+#: one line here, its options in :data:`hops_graph.io.import_options._OPTIONS` and its clock rule in
+#: :data:`hops_graph.io.clocks.CLOCK_RULES`.
 ASSEMBLERS: dict[str, Callable[[list[Path], dict], Assembly]] = {
     "hps": assemble_hps,
     "ireplica": assemble_ireplica,
