@@ -68,3 +68,16 @@ def test_a_bad_key_in_a_config_file_names_the_file(tiny_capture, tmp_path, capsy
     assert main(["run", str(tiny_capture), "--config", str(cfg), "--out", str(tmp_path / "r")]) == 2
     line = _one_error_line(capsys)
     assert "mine.toml" in line and "hand_bound_m" in line
+
+
+def test_a_text_frame_rate_in_an_amass_file_is_shown_plainly(tmp_path):
+    import numpy as np
+
+    from hops_graph.errors import CaptureError
+    from hops_graph.io import importers as imp
+
+    p = tmp_path / "a.npz"
+    np.savez(p, poses=np.zeros((5, 72)), trans=np.zeros((5, 3)), mocap_framerate=np.array("120"))
+    with pytest.raises(CaptureError) as e:
+        imp.read_amass(p)
+    assert "'120'" in str(e.value) and "np.str_" not in str(e.value)

@@ -87,7 +87,9 @@ def _show(value: Any, width: int = 40) -> str:
     elif isinstance(value, (int, np.integer)):
         text = str(int(value)) if abs(int(value)) < 10**15 else f"{float(value):g}"
     elif isinstance(value, str):
-        text = repr(value)
+        text = repr(str(value))  # str(): numpy's np.str_ would show as np.str_('...')
+    elif isinstance(value, (bytes, bytearray)):
+        text = f"{len(value)} bytes"
     elif isinstance(value, (list, tuple)):
         text = f"a list of {len(value)} items"
     elif isinstance(value, dict):
