@@ -28,10 +28,9 @@ import shlex
 import socket
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable
+from typing import Callable
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .runner import BenchResult, RunRecord
+from .records import BenchResult, RunRecord
 
 log = logging.getLogger(__name__)
 

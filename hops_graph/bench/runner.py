@@ -34,11 +34,12 @@ import math
 import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
 
 from ..errors import ConfigError
+from .records import MOVE_DEG, MOVE_M, BenchResult, RunRecord  # noqa: F401 (their home is .records)
+from .report import process_command, write_report
 from .suite import CaptureSpec, ensure_capture, suite_with_skips
 
 log = logging.getLogger(__name__)
@@ -46,72 +47,6 @@ log = logging.getLogger(__name__)
 DEFAULT_SOLVERS: tuple[str, ...] = ("hps", "hps-vol", "hops", "graph", "graph-window")
 #: Per-object measures recorded besides every overall measure.
 OBJECT_MEASURES: tuple[str, ...] = ("e_obj_cm", "contact_gap_cm")
-#: An object whose estimate moves less than this from its first pose (m, deg) counts as still.
-MOVE_M = 1e-3
-MOVE_DEG = 0.1
-
-
-@dataclass
-class RunRecord:
-    """One solver on one capture.
-
-    ``status`` is ``"ok"`` or ``"failed"`` (then ``message`` says why, ``measures`` is empty);
-    ``measures`` maps a measure name (every key of ``metrics["overall"]``, then
-    ``objects.<name>.e_obj_cm`` / ``.contact_gap_cm``, then ``runtime_s``, ``frames``, ``fps``) to
-    a finite number or None, ``reasons`` says why for each None; ``runtime_s`` is the solver's
-    wall time (s), ``fps`` body frames per second of it; ``result_dir`` the written result folder.
-    """
-
-    solver: str
-    capture: str
-    status: str
-    message: str = ""
-    measures: dict[str, float | None] = field(default_factory=dict)
-    reasons: dict[str, str] = field(default_factory=dict)
-    runtime_s: float | None = None
-    frames: int | None = None
-    fps: float | None = None
-    result_dir: str | None = None
-    #: Largest motion of any estimated object from its first pose: (metres, degrees); None when
-    #: the result has no object. A solver whose objects never move satisfies motion constraints
-    #: trivially, and the summary does not rank it on them.
-    object_motion: tuple[float, float] | None = None
-
-    @property
-    def ok(self) -> bool:
-        return self.status == "ok"
-
-    @property
-    def moves_object(self) -> bool | None:
-        """Whether the solver moved an object (more than :data:`MOVE_M` or :data:`MOVE_DEG`)."""
-        if self.object_motion is None:
-            return None
-        return self.object_motion[0] > MOVE_M or self.object_motion[1] > MOVE_DEG
-
-
-@dataclass
-class BenchResult:
-    """A finished benchmark: its records (capture order, then solver order) and the files written.
-
-    :meth:`failures` lists the failed runs (empty when every run succeeded).
-    """
-
-    suite: str
-    out_dir: Path
-    solvers: tuple[str, ...]
-    captures: list[CaptureSpec]
-    records: list[RunRecord]
-    skipped: list[str]
-    meta: dict = field(default_factory=dict)
-    csv_path: Path | None = None
-    json_path: Path | None = None
-    summary_path: Path | None = None
-
-    def failures(self) -> list[RunRecord]:
-        """The runs that failed, in record order (each with its ``message``)."""
-        return [r for r in self.records if not r.ok]
-
-
 # ----------------------------------------------------------------------------- one run
 def _finite(v) -> float | None:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -396,7 +331,6 @@ def run_bench(suite_name: str, out_dir: str | Path, solvers: Iterable[str] = DEF
     names ``summary.md``.
     """
     from .manifest import claim_bench_folder
-    from .report import process_command, write_report
     from .routing import route_sets
 
     solvers = check_solvers(solvers)

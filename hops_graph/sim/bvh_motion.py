@@ -43,7 +43,7 @@ from ..core.kinematics import forward_kinematics_matrices
 from ..core.arm_ik import arm_chain, arms_onto_object
 from .motion import ease, smootherstep
 from .scene import ClearanceMap, crate_spec, default_flat, room_points
-from .truth import ContactTruth, ObjectTruth, Truth
+from .truth import ContactTruth, ObjectTruth, Truth, check_contacts
 
 log = logging.getLogger(__name__)
 
@@ -444,8 +444,6 @@ def build_bvh_truth(path: str | Path, scenario: str, seed: int, cfg) -> Truth:
     }
     if scenario not in ("drag-chair", "push-table"):
         log.warning("scenario '%s' with a BVH clip: the clip drives a two-handed drag of a crate", scenario)
-    from .scenarios import check_contacts
-
     check_contacts(truth, tol_m=0.01)
     log.info("BVH truth from %s: %.1f s, contact %.2f-%.2f s (%s), crate %.2f x %.2f x %.2f m",
              path, t[-1], t[k0], t[k1], how, CRATE_DEPTH, spec.parts[0].size[1], spec.parts[0].size[2])

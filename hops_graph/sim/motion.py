@@ -26,7 +26,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.interpolate import CubicSpline
 
-from ..core.arm_ik import ArmChain, _shortest_arc, _unit, arm_chain, correct_arm_ik, two_bone_ik  # noqa: F401 (re-exported)
+from ..core.arm_ik import ArmChain, arm_chain, correct_arm_ik, two_bone_ik  # noqa: F401 (public names kept importable here)
 from ..core.geometry import matrix_to_rotvec, rot_z, rotvec_to_matrix
 from ..core.kinematics import forward_kinematics_matrices
 from ..core.skeleton import Skeleton
@@ -381,7 +381,8 @@ def synthesize_body(skel: Skeleton, ch: Channels, rate_hz: float) -> BodyMotion:
         chain = arm_chain(skel.parents, skel.offsets, ix[f"{side}_wrist"])
         S = x[:, chain.shoulder]
         psi = 0.06 - sgn * 0.9 * A * np.sin(phi)
-        d_loc = _unit(np.column_stack([np.sin(psi), np.full(N, sgn * 0.14), -np.cos(psi)]))
+        d = np.column_stack([np.sin(psi), np.full(N, sgn * 0.14), -np.cos(psi)])
+        d_loc = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
         swing = S + SWING_REACH * chain.length * np.einsum("nij,nj->ni", Rh, d_loc)
         w = ch.hand_w[:, k]
         tgt = ch.hand_target[:, k]

@@ -33,13 +33,13 @@ from ..core.capture import ContactInterval, Hinge
 from ..errors import ConfigError
 from ..limits import MAX_SIM_DURATION_S
 from ..core.geometry import make_pose, rot_z, transform_points, yaw_of
-from ..core.kinematics import forward_kinematics
 from ..core.skeleton import default_skeleton, Skeleton
 from .motion import (HANDS, LABEL, LABELS, Channels, Path2D, ease, posture_shoulders, smootherstep,
                      synthesize_body, walk_channels, walk_timing, wrap_angle)
 from .scene import (Box, ClearanceMap, ObjectSpec, Room, chair_spec, default_flat, door_spec, room_points,
                     table_spec)
-from .truth import ContactTruth, ObjectTruth, Truth
+from .bvh_motion import build_bvh_truth
+from .truth import ContactTruth, ObjectTruth, Truth, check_contacts, contact_errors  # noqa: F401 (their home is .truth)
 
 log = logging.getLogger(__name__)
 
@@ -672,35 +672,6 @@ def label_segments(label: np.ndarray, t: np.ndarray) -> list[dict]:
     return [{"kind": LABELS[int(label[a])], "start": float(t[a]), "end": float(t[b])} for a, b in zip(starts, ends)]
 
 
-def contact_errors(truth: Truth) -> list[np.ndarray]:
-    """Per contact, the distance (m) of each contacting wrist from its contact point at every
-    contact frame, (K, hands)."""
-    x, _ = forward_kinematics(truth.parents, truth.offsets, truth.local_rotvec, truth.root_translation)
-    out = []
-    for c in truth.contacts:
-        k = (truth.t >= c.interval.start) & (truth.t <= c.interval.end)
-        T = truth.objects[c.interval.object].T_world_object[k]
-        errs = []
-        for role, p in c.p_object_contact.items():
-            j = truth.joint_names.index(truth.roles[role])
-            errs.append(np.linalg.norm(x[k, j] - transform_points(T, p), axis=1))
-        out.append(np.stack(errs, axis=1))
-    return out
-
-
-def check_contacts(truth: Truth, tol_m: float = 0.005) -> None:
-    """Raise ConfigError when a contacting wrist is more than ``tol_m`` from its contact point."""
-    errors = contact_errors(truth)
-    for c, e in zip(truth.contacts, errors):
-        if e.size and e.max() > tol_m:
-            k = int(np.argmax(e.max(axis=1)))
-            raise ConfigError(f"scenario '{truth.name}': the hands miss the {c.interval.object}'s contact points "
-                              f"by {100 * e.max():.1f} cm (contact at {c.interval.start:.2f}-{c.interval.end:.2f} s, "
-                              f"frame {k} of it): out of reach for this body")
-    worst = max((float(e.max()) for e in errors if e.size), default=0.0)
-    log.debug("%s: largest contact gap %.2e m", truth.name, worst)
-
-
 # ----------------------------------------------------------------------------- scenarios
 def _initial_objects(names: tuple[str, ...], room: Room, cfg: ScenarioConfig, rng: np.random.Generator) -> dict:
     out = {}
@@ -741,8 +712,6 @@ def build_truth(scenario: str, seed: int, config: ScenarioConfig | None = None,
                           f"'scenario.rate_hz' ({cfg.rate_hz:g} Hz) make {cfg.long_walk_duration_s * cfg.rate_hz:.6g} "
                           f"body frames, more than the limit of {MAX_SIM_FRAMES} (hops_graph.sim.scenarios.MAX_SIM_FRAMES)")
     if motion_bvh is not None:
-        from .bvh_motion import build_bvh_truth
-
         return build_bvh_truth(motion_bvh, scenario, seed, cfg)
     root = np.random.default_rng(seed)
     story_rng, scene_rng = root.spawn(2)
