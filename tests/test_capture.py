@@ -192,6 +192,7 @@ def test_writer_leaves_nothing_behind_when_validation_fails(tmp_path):
         write_capture(cap, tmp_path / "cap")
     e = info.value
     assert e.file == str(tmp_path / "cap" / "body.npz") and e.key == "local_rotvec" and e.frame == 17
+    assert e.detail.startswith("not written, the capture would be invalid: ")
     assert _siblings(tmp_path) == []
 
 

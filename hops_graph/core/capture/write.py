@@ -84,7 +84,9 @@ def write_capture(cap: Capture, path: str | Path, overwrite: bool = False,
             try:
                 read_capture(tmp)
             except CaptureError as e:
-                raise CaptureError(str(e.file).replace(str(tmp), str(dest)), e.detail,
+                # the file was never written: say so, so that the message points at the source
+                raise CaptureError(str(e.file).replace(str(tmp), str(dest)),
+                                   f"not written, the capture would be invalid: {e.detail}",
                                    key=e.key, frame=e.frame) from None
     cap.path = dest
     log.debug("wrote capture %s", dest)
