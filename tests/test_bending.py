@@ -269,7 +269,7 @@ def test_lambda_alias_and_config_echo():
 def test_no_control_points_returns_input(caplog):
     P = straight_walk(30)
     C = np.full_like(P, np.nan)
-    with caplog.at_level(logging.WARNING, logger="hops_graph.reference.bending"):
+    with caplog.at_level(logging.WARNING, logger="hops_graph.reference.tape"):
         for mode in ("authors", "converged"):
             Q = bend_trajectory(P, C, mode)
             assert np.array_equal(Q, P) and Q is not P
@@ -351,7 +351,7 @@ def test_pose_gradient_matches_finite_differences(body):
     x, _ = forward_kinematics(sk.parents, sk.offsets, rv, tr)
     tg = x[frames, cj, :2] + [[0.1, 0.05], [-0.05, 0.08]]
     prob = _PoseProblem(rv, tr, sk.parents, sk.offsets, free, cj, tg, frames,
-                        PoseBendConfig(window=4))
+                        PoseBendConfig(window_frames=4))
     z = 1e-2 * np.random.default_rng(2).standard_normal(prob.n)
     for delta in (0.0, 1e-3):
         _, g, _ = prob.loss_grad(z, delta)

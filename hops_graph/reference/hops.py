@@ -33,7 +33,7 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation, Slerp
 
 from .anchors import Anchor, AnchorConfig, object_anchors
-from .bending import BendResult, bend_pose, bend_trajectory_result
+from .pose_bend import PoseBendConfig, run_pose_bend
 from ..core.capture import BodyStream, Capture, ContactInterval
 from ..errors import SolverError
 from ..core.geometry import make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix
@@ -41,54 +41,12 @@ from ..core.kinematics import forward_kinematics
 from .registration import RegistrationConfig, RegistrationResult, register
 from ..result import SolveResult
 from ..solvers import Solver
+from .tape import BendResult, TapeConfig, run_tape
 from .tracking import track_object
 
 log = logging.getLogger(__name__)
 
 Variant = Literal["hops", "hps", "hps-vol"]
-
-
-@dataclass(frozen=True)
-class TapeConfig:
-    """One F_tr call (eq. 1-2; :func:`hops_graph.reference.bending.bend_trajectory`). ``mode``: ``authors``
-    (their Adam budget, quirks included) or ``converged`` (the same energy to convergence);
-    ``lam``: tape rigidity lambda (m per rad of mean |curvature change|); ``lr``: Adam step (rad,
-    authors mode); ``iterations``: Adam steps (authors) or the cap on solver steps (converged),
-    None for the mode's default (1000 and 20000); ``anchor``: ``origin`` (the authors' tape starts
-    at the world origin) or ``first-point``; ``penalty``: ``l1`` (the authors') or ``l2``."""
-
-    mode: Literal["authors", "converged"] = "authors"
-    lam: float = 1e3
-    lr: float = 1e-4
-    iterations: int | None = None
-    anchor: Literal["origin", "first-point"] = "origin"
-    penalty: Literal["l1", "l2"] = "l1"
-
-    def __post_init__(self):  # checked when the config is resolved, so the message names the key
-        for name in ("lam", "lr"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
-                raise ValueError(f"TapeConfig.{name} must be a positive number, got {v}")
-        it = self.iterations
-        if it is not None and (isinstance(it, bool) or not isinstance(it, (int, np.integer)) or it < 0):
-            raise ValueError(f"TapeConfig.iterations must be a non-negative integer or none, got {it}")
-
-
-@dataclass(frozen=True)
-class PoseBendConfig:
-    """F_theta settings (eq. 3-4; :func:`hops_graph.reference.bending.bend_pose`). ``window_frames``: the
-    paper's w, extra body frames optimized on each side of an interaction; ``lam``: weight of the
-    pose and translation bending energies (m per rad, m per m); ``lr``: Adam step (rad or m);
-    ``iterations``: Adam steps (authors) or the L-BFGS cap (converged), None for the mode's
-    default; ``mode``: ``authors`` (Adam budget) or ``converged``; ``control_stride``: every how
-    many body frames of the interaction a hand target is a control point (1 = every frame)."""
-
-    mode: Literal["authors", "converged"] = "authors"
-    window_frames: int = 15
-    lam: float = 1e-2
-    lr: float = 1e-3
-    iterations: int | None = None
-    control_stride: int = 2
 
 
 @dataclass(frozen=True)
@@ -274,12 +232,7 @@ def _bend(points_xy: np.ndarray, control: np.ndarray, tape: TapeConfig, record: 
           setting: str = "") -> np.ndarray:
     """F_tr with a tape's settings; ``record`` collects (``setting``, :class:`BendResult`) so that
     the solve reports the calls that stopped at their iteration cap once (:func:`_report_bends`)."""
-    params = {"lam": tape.lam, "anchor": tape.anchor, "penalty": tape.penalty}
-    if tape.mode == "authors":
-        params["lr"] = tape.lr
-    if tape.iterations is not None:
-        params["iterations"] = tape.iterations
-    r = bend_trajectory_result(points_xy, control, mode=tape.mode, **params)
+    r = run_tape(points_xy, control, tape)
     if record is not None:
         record.append((setting, r))
     return r.path
@@ -516,12 +469,9 @@ def _deform_pose(capture: Capture, body: BodyStream, pcfg: PoseBendConfig, s: in
         target_rows.append(targets[r][frames - s, :2])
     all_hands = [capture.role_index("left_hand"), capture.role_index("right_hand")]
     free = arm_chain_joints(body.parents, all_hands)
-    params = {"lam": pcfg.lam, "lr": pcfg.lr, "window": pcfg.window_frames}
-    if pcfg.iterations is not None:
-        params["iterations"] = pcfg.iterations
-    out = bend_pose(body.local_rotvec, body.root_translation, body.parents, body.offsets,
-                    np.concatenate(joint_rows), np.concatenate(target_rows), np.concatenate(frame_rows),
-                    free_joints=free, mode=pcfg.mode, **params)
+    out = run_pose_bend(body.local_rotvec, body.root_translation, body.parents, body.offsets,
+                        np.concatenate(joint_rows), np.concatenate(target_rows), np.concatenate(frame_rows),
+                        free, pcfg)
     return replace(body, local_rotvec=out.local_rotvec, root_translation=out.root_translation)
 
 
