@@ -30,7 +30,8 @@ from ..errors import HopsError, SolverError
 from ..core.geometry import interpolate_poses, matrix_to_rotvec
 from .config import GraphConfig
 from .keys import describe, symbol
-from .problem import FAMILIES, Problem, build_problem, camera_factors, gated_inside, se3_interpolate
+from .camera import camera_factors, gated_inside
+from .problem import FAMILIES, Problem, build_problem, se3_interpolate
 from ..core.kinematics import forward_kinematics
 from .lm import levenberg_marquardt
 from ..reference.registration import register

@@ -42,7 +42,8 @@ from .batch import assemble, calibration_stats, family_errors, family_graphs, pr
 from .config import GraphConfig
 from .keys import CONTACT_POINT, HEAD, OBJECT, REST, ROOT, letter
 from .keys import read as read_key
-from .problem import Problem, camera_factors, gated_inside
+from .camera import camera_factors, gated_inside
+from .problem import Problem
 from .lm import LMConfig
 from .smoother import FixedLagSmoother
 from ..result import SolveResult
