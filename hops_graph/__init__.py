@@ -8,6 +8,9 @@ __version__ = "0.1.0"
 
 FORMAT_NAME = "hops-sequence"
 FORMAT_VERSIONS = (1,)
+#: The marker of a result folder's ``stats.json`` (:mod:`hops_graph.result`).
+RESULT_FORMAT = "hops-result"
+RESULT_VERSION = 1
 
 #: The public entry points, re-exported lazily (``hops_graph.read_capture(...)``): name -> module.
 _EXPORTS = {

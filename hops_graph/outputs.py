@@ -93,14 +93,14 @@ def foreign_entry(path: str | Path, kind: str) -> str | None:
     """Why ``path`` is not a ``kind`` folder of ours: a reason, or None when it is ours."""
     p = Path(path)
     if kind == "result":
-        from .result import RESULT_FORMAT
+        from . import RESULT_FORMAT
 
         st = _json_file(p / "stats.json")
         if not st or st.get("format") != RESULT_FORMAT:
             return "it has no hops-graph stats.json"
         bad = _entries_match(p, RESULT_ENTRIES, lambda d: foreign_entry(d, "export") is None)
     elif kind == "capture":
-        from .core.capture import FORMAT_NAME
+        from . import FORMAT_NAME
 
         meta = _json_file(p / "meta.json")
         if not meta or meta.get("format") != FORMAT_NAME:

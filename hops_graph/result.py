@@ -16,13 +16,11 @@ from typing import Any
 
 import numpy as np
 
+from . import RESULT_FORMAT, RESULT_VERSION  # defined at the package's top: outputs reads it too
 from .core.capture import BodyStream
-from .errors import CaptureError
 from .core.geometry import make_pose, pose_to_tum
 from .core.kinematics import forward_kinematics
-
-RESULT_FORMAT = "hops-result"
-RESULT_VERSION = 1
+from .errors import CaptureError
 
 
 @dataclass
