@@ -473,7 +473,9 @@ def test_gtsam_failure_in_a_window_update(tiny_capture, monkeypatch):
     def broken(graph, values, config=None, label=None):
         raise RuntimeError(INDETERMINATE.format(sym="d0"))
 
-    monkeypatch.setattr(gw, "levenberg_marquardt", broken)
+    import hops_graph.graph.smoother as gs
+
+    monkeypatch.setattr(gs, "levenberg_marquardt", broken)  # the smoother's LM: every window update
     cfg = GraphConfig()
     cfg = replace(cfg, window=replace(cfg.window, update_s=0.25))
     with pytest.raises(SolverError) as info:
