@@ -18,6 +18,13 @@ def printable(text: str) -> str:
                    for c in text)
 
 
+def one_line(e: BaseException, width: int = 160) -> str:
+    """The message of an unexpected exception on one line, at most ``width`` characters (its
+    type's name when it has no message), for embedding in a HopsError."""
+    msg = " ".join(str(e).split()) or type(e).__name__
+    return msg if len(msg) <= width else msg[:width - 3] + "..."
+
+
 class HopsError(Exception):
     """Base class of every error the project raises on purpose (printed as one clean line)."""
 

@@ -17,7 +17,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from .. import limits
-from ..errors import CaptureError
+from ..errors import CaptureError, one_line
 
 #: Most members in one ``.npz`` archive (the format's largest has a few dozen).
 MAX_NPZ_MEMBERS = 256
@@ -27,9 +27,7 @@ def _fail(file, message: str, key: str | None = None, frame: int | None = None) 
     raise CaptureError(file, message, key=key, frame=frame)
 
 
-def _short(e: BaseException, width: int = 160) -> str:
-    msg = " ".join(str(e).split()) or type(e).__name__
-    return msg if len(msg) <= width else msg[:width - 3] + "..."
+_short = one_line
 
 
 # ----------------------------------------------------------------------------- .npy / .npz

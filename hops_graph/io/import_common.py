@@ -22,7 +22,7 @@ import numpy as np
 from .. import limits
 from ..core.geometry import make_pose
 from ..core.safe_io import read_json
-from ..errors import CaptureError, ConfigError, HopsError
+from ..errors import CaptureError, ConfigError, HopsError, one_line
 from .bvh import Y_UP_TO_Z_UP
 from .safe_pickle import check_structure
 
@@ -109,10 +109,7 @@ def _a(what: str) -> str:
     return f"{'an' if what[:1].lower() in 'aeiou' else 'a'} {what}"
 
 
-def _describe(e: BaseException) -> str:
-    """``message`` of an unexpected exception on one line, at most 160 characters."""
-    msg = " ".join(str(e).split()) or type(e).__name__
-    return msg if len(msg) <= 160 else msg[:157] + "..."
+_describe = one_line  # an unexpected exception's message on one line, at most 160 characters
 
 
 #: Exceptions a malformed file can raise inside a parser; :func:`_robust` turns them into a
