@@ -22,6 +22,11 @@ _EXPORTS = {
 }
 
 
+from . import _aliases  # noqa: E402  (the 0.1 module paths the README named: bending, capture, metrics)
+
+_aliases.install(__name__)
+
+
 def __getattr__(name: str):
     if name in _EXPORTS:
         import importlib
