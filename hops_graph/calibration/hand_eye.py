@@ -1,0 +1,231 @@
+"""X^IC (camera -> head) by hand-eye calibration on relative motions, robust to wrong localizations.
+
+With ``C_t = X^WZ H_t X^IC`` (``C`` the camera's pose in W, ``H`` the IMU head's in Z, the offset
+already applied), the motion between two frames ``i, j`` satisfies ``X A = B X`` with
+``A = C_i^-1 C_j`` (the camera's motion in its own frame), ``B = H_i^-1 H_j`` (the head's) and
+``X = X^IC``: X^WZ drops out. This is the robot hand-eye problem with the head as the gripper,
+frame Z as the robot base, W as the calibration target; OpenCV's ``calibrateHandEye`` solves it
+(Tsai, Park, Horaud, Andreff, Daniilidis).
+
+The IMU head drifts: its relative motion is good over seconds, not over the whole capture. So the
+motion pairs are short (``pair_gap_s``), and OpenCV, which forms the motion between every two
+poses it is given, only sees the frames of one short window at a time. Robustness: least median
+of squares over hypotheses, each OpenCV's fit (``hypothesis_method``) on the frames of a random
+window of ``window_s``, scored on every pair by the median of its normalized residual
+``(B X)^-1 (X A)`` (rotation over the median rotation noise, translation likewise; no threshold to
+tune to the sensor's noise); the pairs within ``inlier_factor`` robust sigmas of the best are the
+inliers. The final fit is Park and Martin's closed form (rotation from the log-rotation axes of the
+pairs, ``beta = R_X alpha``, solved with the SVD of ``sum alpha beta^T``; translation by least squares on
+``(R_B - I) t_X = R_X t_A - t_B``) over the inlier pairs: OpenCV's Park on the same frames would
+add the pairs across the whole capture, where the IMU has drifted.
+
+Observability (:func:`motion_excitation`): a motion about the axis ``a`` (in the head frame) by the
+angle ``theta`` tells nothing of X's rotation about ``a`` nor of its translation along ``a``. The
+excitation matrix ``M = mean(theta^2 (I - a a^T))`` over the pairs has an eigenvalue per direction;
+a direction whose excitation (the square root, rad) is below ``min_excitation_rad`` is reported
+unobservable, and a prior should hold X there.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..core.geometry import invert_pose, make_pose
+
+log = logging.getLogger(__name__)
+
+#: OpenCV's hand-eye methods by name.
+METHODS: dict[str, int] = {
+    "tsai": cv2.CALIB_HAND_EYE_TSAI, "park": cv2.CALIB_HAND_EYE_PARK, "horaud": cv2.CALIB_HAND_EYE_HORAUD,
+    "andreff": cv2.CALIB_HAND_EYE_ANDREFF, "daniilidis": cv2.CALIB_HAND_EYE_DANIILIDIS,
+}
+
+
+@dataclass(frozen=True)
+class HandEyeConfig:
+    """Settings of :func:`hand_eye` (units in the names).
+
+    ``hypothesis_method`` OpenCV's method for the hypotheses (:data:`METHODS`); ``pair_gap_s`` the
+    time between the two frames of a motion pair; ``min_pair_rotation_deg`` pairs turning less
+    carry little information and are skipped; ``window_s`` the span of a hypothesis' frames;
+    ``window_frames`` how many frames of the window it uses; ``iterations`` hypotheses;
+    ``inlier_factor`` robust sigmas; ``min_excitation_rad`` the observability floor; ``seed``.
+    """
+
+    hypothesis_method: str = "tsai"
+    pair_gap_s: float = 1.0
+    min_pair_rotation_deg: float = 5.0
+    window_s: float = 4.0
+    window_frames: int = 12
+    iterations: int = 200
+    inlier_factor: float = 2.5
+    min_excitation_rad: float = 0.05
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Excitation:
+    """Per direction of the head frame (rows of ``directions``, (3,3)): the motion's excitation
+    (rad, RMS angle perpendicular to it) and whether X^IC's rotation about it and translation
+    along it are observable."""
+
+    directions: np.ndarray
+    excitation_rad: np.ndarray
+    observable: np.ndarray
+
+    @property
+    def all_observable(self) -> bool:
+        return bool(self.observable.all())
+
+
+@dataclass(frozen=True)
+class HandEyeResult:
+    """``T_head_camera`` (4,4) the fit; ``pairs`` (P,2) frame indices of the motion pairs,
+    ``inliers`` (P,) bool; ``rotation_residual_deg`` / ``translation_residual_m`` (P,) at the fit;
+    ``excitation`` the observability."""
+
+    T_head_camera: np.ndarray
+    pairs: np.ndarray
+    inliers: np.ndarray
+    rotation_residual_deg: np.ndarray
+    translation_residual_m: np.ndarray
+    excitation: Excitation
+
+    @property
+    def inlier_share(self) -> float:
+        return float(self.inliers.mean()) if len(self.inliers) else 0.0
+
+
+def motion_pairs(t: np.ndarray, T_head: np.ndarray, gap_s: float, min_rotation_deg: float) -> np.ndarray:
+    """Frame pairs (P,2): each frame with the first one at least ``gap_s`` later (at most twice
+    that), kept when the head turns by at least ``min_rotation_deg`` between them."""
+    t = np.asarray(t, float)
+    k = np.searchsorted(t, t + gap_s - 1e-9, side="left")
+    i = np.flatnonzero(k < len(t))
+    j = k[i]
+    keep = (t[j] - t[i]) <= 2.0 * gap_s
+    i, j = i[keep], j[keep]
+    ang = _angles(T_head[i, :3, :3], T_head[j, :3, :3])
+    ok = ang >= np.deg2rad(min_rotation_deg)
+    return np.c_[i[ok], j[ok]]
+
+
+def _angles(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
+    c = (np.einsum("pij,pij->p", Ra, Rb) - 1.0) / 2.0
+    return np.arccos(np.clip(c, -1.0, 1.0))
+
+
+def pair_residuals(X: np.ndarray, T_head: np.ndarray, T_cam: np.ndarray, pairs: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation (rad) and translation (m) residuals (P,) of ``(B X)^-1 (X A)`` per pair."""
+    i, j = pairs[:, 0], pairs[:, 1]
+    A = invert_pose(T_cam[i]) @ T_cam[j]
+    B = invert_pose(T_head[i]) @ T_head[j]
+    E = invert_pose(B @ X) @ (X @ A)
+    rot = np.arccos(np.clip((np.trace(E[:, :3, :3], axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
+    return rot, np.linalg.norm(E[:, :3, 3], axis=1)
+
+
+def _solve(T_head: np.ndarray, T_cam: np.ndarray, frames: np.ndarray, method: str) -> np.ndarray | None:
+    """OpenCV's hand-eye fit on ``frames``: head = gripper in base Z, W = target seen by the camera."""
+    T_wc_inv = invert_pose(T_cam[frames])
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)  # it logs every degenerate draw
+    try:
+        R, t = cv2.calibrateHandEye(list(T_head[frames, :3, :3]), list(T_head[frames, :3, 3]),
+                                    list(T_wc_inv[:, :3, :3]), list(T_wc_inv[:, :3, 3]), method=METHODS[method])
+    except cv2.error:
+        return None
+    finally:
+        cv2.utils.logging.setLogLevel(level)
+    if not (np.isfinite(R).all() and np.isfinite(t).all()):
+        return None
+    return make_pose(R, np.asarray(t, float).reshape(3))
+
+
+def motion_excitation(T_head: np.ndarray, pairs: np.ndarray, min_excitation_rad: float) -> Excitation:
+    """The excitation of the head's relative motions over ``pairs`` (module docstring)."""
+    i, j = pairs[:, 0], pairs[:, 1]
+    rv = Rotation.from_matrix(np.swapaxes(T_head[i, :3, :3], 1, 2) @ T_head[j, :3, :3]).as_rotvec()
+    theta = np.linalg.norm(rv, axis=1)
+    a = rv / np.maximum(theta, 1e-12)[:, None]
+    M = np.einsum("p,pij->ij", theta ** 2, np.eye(3)[None] - a[:, :, None] * a[:, None, :]) / max(len(pairs), 1)
+    w, V = np.linalg.eigh(M)
+    exc = np.sqrt(np.maximum(w, 0.0))
+    return Excitation(V.T.copy(), exc, exc >= min_excitation_rad)
+
+
+def park_martin(T_head: np.ndarray, T_cam: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """Park and Martin's closed-form ``X`` from motion pairs (module docstring)."""
+    i, j = pairs[:, 0], pairs[:, 1]
+    A = invert_pose(T_cam[i]) @ T_cam[j]
+    B = invert_pose(T_head[i]) @ T_head[j]
+    alpha = Rotation.from_matrix(A[:, :3, :3]).as_rotvec()
+    beta = Rotation.from_matrix(B[:, :3, :3]).as_rotvec()
+    U, _, Vt = np.linalg.svd(alpha.T @ beta)  # R_X turns the camera's axes onto the head's
+    R = Vt.T @ np.diag([1.0, 1.0, np.linalg.det(Vt.T @ U.T)]) @ U.T
+    lhs = (B[:, :3, :3] - np.eye(3)).reshape(-1, 3)
+    rhs = (A[:, :3, 3] @ R.T - B[:, :3, 3]).reshape(-1)
+    return make_pose(R, np.linalg.lstsq(lhs, rhs, rcond=None)[0])
+
+
+def _normalized(r: np.ndarray, d: np.ndarray) -> np.ndarray:
+    return np.hypot(r / max(np.median(r), 1e-9), d / max(np.median(d), 1e-9))
+
+
+def _lmeds(t, T_head, T_cam, pairs, cfg: HandEyeConfig, rng) -> np.ndarray | None:
+    """The hypothesis (4,4) whose normalized pair residuals have the least median."""
+    best, best_med = None, np.inf
+    starts = t[pairs[:, 0]]
+    for _ in range(cfg.iterations):
+        t0 = starts[rng.integers(len(starts))]
+        win = np.flatnonzero((t >= t0) & (t <= t0 + cfg.window_s))
+        if len(win) < 3:
+            continue
+        frames = np.sort(rng.choice(win, min(cfg.window_frames, len(win)), replace=False))
+        X = _solve(T_head, T_cam, frames, cfg.hypothesis_method)
+        if X is None:
+            continue
+        r, d = pair_residuals(X, T_head, T_cam, pairs)
+        med = float(np.median(np.hypot(r / np.deg2rad(1.0), d / 0.01)))  # 1 deg ~ 1 cm
+        if med < best_med:
+            best, best_med = X, med
+    return best
+
+
+def _inliers(X, T_head, T_cam, pairs, factor: float) -> np.ndarray:
+    r, d = pair_residuals(X, T_head, T_cam, pairs)
+    sr, sd = 1.4826 * np.median(r), 1.4826 * np.median(d)
+    return (r <= factor * max(sr, 1e-9)) & (d <= factor * max(sd, 1e-9))
+
+
+def hand_eye(t: np.ndarray, T_head: np.ndarray, T_cam: np.ndarray, config: HandEyeConfig | None = None
+             ) -> HandEyeResult | None:
+    """X^IC from the IMU head's poses ``T_head`` (K,4,4, frame Z) and the camera's ``T_cam``
+    (K,4,4, W) at the same times ``t`` (K,) s (the camera frames to trust, the offset applied).
+    None when fewer than three motion pairs turn enough or no fit holds."""
+    cfg = config or HandEyeConfig()
+    if cfg.hypothesis_method not in METHODS:
+        raise ValueError(f"hand-eye method must be one of {sorted(METHODS)}, got {cfg.hypothesis_method!r}")
+    pairs = motion_pairs(t, T_head, cfg.pair_gap_s, cfg.min_pair_rotation_deg)
+    if len(pairs) < 3:
+        log.info("hand-eye: %d motion pairs turn by %.1f deg or more (need 3)", len(pairs), cfg.min_pair_rotation_deg)
+        return None
+    X0 = _lmeds(np.asarray(t, float), T_head, T_cam, pairs, cfg, np.random.default_rng(cfg.seed))
+    if X0 is None:
+        return None
+    inl = _inliers(X0, T_head, T_cam, pairs, cfg.inlier_factor)
+    if inl.sum() < 3:
+        return None
+    X = park_martin(T_head, T_cam, pairs[inl])
+    inl = _inliers(X, T_head, T_cam, pairs, cfg.inlier_factor)
+    X = park_martin(T_head, T_cam, pairs[inl])
+    r, d = pair_residuals(X, T_head, T_cam, pairs)
+    exc = motion_excitation(T_head, pairs[inl] if inl.sum() >= 3 else pairs, cfg.min_excitation_rad)
+    log.info("hand-eye: %d of %d motion pairs inliers, excitation %s rad", int(inl.sum()), len(pairs),
+             np.round(exc.excitation_rad, 3))
+    return HandEyeResult(X, pairs, inl, np.rad2deg(r), d, exc)
