@@ -81,13 +81,14 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     cap = read_capture(cap_dir)  # read back: the folder passes the format's validation
     print(format_summary(summarize_capture(cap)))
     print(f"simulated in {res.truth_s + res.sensors_s:.1f} s; the capture passes validation.\n")
+    from .evaluation.types import Metrics
+
     keys = ("head_ate_m", "mpjpe_cm", "e_obj_cm", "contact_gap_cm", "obj_end_pos_cm", "obj_end_rot_deg")
     w = max(8, *(len(x) for x in solvers))
     print(f"{'solver':{w}s} " + " ".join(f"{k:>15s}" for k in keys) + f" {'run time s':>11s}", flush=True)
     for solver in solvers:
         r = run_to_folder(cap_dir, solver, out / solver, overwrite=True)
-        m = (r.metrics or {}).get("overall", {})
-        vals = " ".join(f"{m[k]:15.3f}" if isinstance(m.get(k), (int, float)) else f"{'-':>15s}" for k in keys)
+        vals = (r.metrics or Metrics()).row(keys, 15)
         print(f"{solver:{w}s} {vals} {r.runtime_s:11.1f}", flush=True)
     print(f"\nresults in {out}/<solver>/ (trajectory.npz, TUM files, config.toml, metrics.json)")
     print(f"next: hops-graph run {cap_dir} --solver graph --set camera.kernel=huber "
@@ -95,23 +96,15 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_metrics(metrics: dict | None) -> None:
-    if not metrics:
-        return
-    overall = metrics.get("overall", {})
-    keys = ("head_ate_m", "root_ate_m", "mpjpe_cm", "e_obj_cm", "contact_gap_cm", "obj_end_pos_cm",
-            "obj_end_rot_deg", "constraint_violation_mm")
-    parts = [f"{k}={overall[k]:.3f}" for k in keys if isinstance(overall.get(k), (int, float))]
-    print("metrics: " + " ".join(parts))
-
-
 def _cmd_run(args: argparse.Namespace) -> int:
     from .pipeline import run_to_folder
 
     res = run_to_folder(args.capture, args.solver, args.out, args.config, args.set, overwrite=args.force)
-    stages = ", ".join(f"{k} {v:.2f} s" for k, v in res.stage_times.items())
-    print(f"{args.solver} on {res.capture_name}: {stages}; wrote {args.out}")
-    _print_metrics(res.metrics)
+    print(f"{args.solver} on {res.capture_name}: {res.format_stages()}; wrote {args.out}")
+    if getattr(args, "verbose", 0) and str(res.stats):  # -v: the solver's statistics too
+        print(res.stats.format())
+    if res.metrics:
+        print(res.metrics.format())
     return 0
 
 
@@ -122,7 +115,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
     out = args.out if args.out is not None else Path(args.result) / "metrics.json"
     metrics = evaluate_folder(args.result, args.capture, out=out, overwrite=args.force)
-    _print_metrics(metrics)
+    if metrics:
+        print(metrics.format())
     print(f"wrote {out}")
     return 0
 
@@ -233,154 +227,15 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``hops-graph`` parser (:mod:`hops_graph.cli_parser`) wired to the commands here."""
     from . import __version__
+    from .cli_parser import make_parser
 
-    p = argparse.ArgumentParser(
-        prog="hops-graph",
-        description="Human-object interaction capture from a head camera and body IMUs, "
-                    "as one GTSAM factor graph (with the HOPS bending solver as the reference).")
-    p.add_argument("--version", action="version", version=f"hops-graph {__version__}")
-    p.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv: debug)")
-    sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("-v", "--verbose", action="count", default=argparse.SUPPRESS,
-                        help="more log output (-vv: debug)")
-    _add = sub.add_parser
+    return make_parser(_COMMANDS, __version__)
 
-    def add_parser(name, **kw):
-        return _add(name, parents=[common], **kw)
 
-    sub.add_parser = add_parser  # every command takes -v too
-
-    s = sub.add_parser("validate", help="check a capture folder against the format and summarize it",
-                       description="Validate a capture folder (format version 1) and print a summary. "
-                                   "Exits 2 with one line naming the file, key and frame on the first fault.")
-    s.add_argument("capture", help="capture folder")
-    s.set_defaults(func=_cmd_validate)
-
-    s = sub.add_parser("simulate", help="simulate a capture (with gt/) of a scenario",
-                       description="Simulate a person interacting with objects in a furnished room and "
-                                   "the sensors that saw it; writes a complete capture folder with gt/.")
-    s.add_argument("--scenario", default=None,
-                   help="drag-chair, push-table, open-door, two-objects, long-walk (default drag-chair; "
-                        "not with --truth, which drives its own cart-pushing walk)")
-    s.add_argument("--seed", type=int, default=0, help="random seed, 0 to 2**32-1 (same seed, same capture; default 0)")
-    s.add_argument("--out", required=True, help="capture folder to write")
-    s.add_argument("--motion", default=None, metavar="FILE.bvh", help="drive the body with a real BVH clip")
-    s.add_argument("--truth", default=None, metavar="aria:PATH|tum:PATH",
-                   help="the head follows a real recorded trajectory (Aria closed loop, TUM file); a body "
-                        "is fitted under it and pushes a cart on the path")
-    s.add_argument("--config", default=None, metavar="FILE", help="TOML file of simulator settings")
-    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one setting, e.g. sensors.camera.outlier_rate=0.3 (repeatable)")
-    s.add_argument("--force", action="store_true",
-                   help="replace --out if it is a capture folder written before (never any other folder)")
-    s.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
-    s.set_defaults(func=_cmd_simulate)
-
-    s = sub.add_parser("run", help="solve a capture with one solver and write the result folder",
-                       description="Solve a capture (graph, graph-window, hops, hps, hps-vol) and write trajectory.npz, TUM files, "
-                                   "config.toml, stats.json and, when the capture has gt/, metrics.json.")
-    s.add_argument("capture", help="capture folder")
-    s.add_argument("--solver", default="graph", help="graph (default), graph-window, hops, hps, hps-vol")
-    s.add_argument("--out", required=True, help="result folder to write (a new or empty folder)")
-    s.add_argument("--force", action="store_true",
-                   help="replace --out if it is a result folder written before (never any other folder)")
-    s.add_argument("--config", default=None, metavar="FILE", help="TOML file of solver settings")
-    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one setting, e.g. camera.kernel=huber (graph) or head_tape.mode=converged (hops); repeatable")
-    s.set_defaults(func=_cmd_run)
-
-    s = sub.add_parser("import", help="assemble a capture from recordings in other formats",
-                       description="hops-graph import KIND SOURCE... --out CAPTURE: kinds hps (IMU pickle, camera "
-                                   "JSON, scene cloud), ireplica (anchor and motion JSON), aria (MPS CSVs), tum "
-                                   "(TUM trajectory as camera stream), bvh, amass (npz). Says which streams the "
-                                   "sources lack; a capture without camera is valid, solving it is not.")
-    s.add_argument("kind", help="hps, ireplica, aria, tum, bvh or amass")
-    s.add_argument("sources", nargs="+", help="source files or folders")
-    s.add_argument("--out", required=True, help="capture folder to write")
-    s.add_argument("--body", default=None,
-                   help="body motion file for kinds without one (.bvh, AMASS .npz, HPS .pkl, iReplica .json)")
-    s.add_argument("--rate-hz", dest="rate_hz", type=float, default=None, help="body rate of the source, Hz")
-    s.add_argument("--camera-rate-hz", dest="camera_rate_hz", type=float, default=None,
-                   help="camera localization rate of the source, Hz")
-    s.add_argument("--up", default=None, choices=("y", "z"), help="the source's up axis")
-    s.add_argument("--model", default=None,
-                   help="object model file (mesh or points), one for every object; several: --opt model.NAME=FILE")
-    s.add_argument("--name", default=None, help="capture name (default: the output folder's name)")
-    s.add_argument("--opt", action="append", default=[], metavar="KEY=VALUE",
-                   help="any other importer option, repeatable: scale=METRES_PER_UNIT, height_m=M, scene_up=y|z, "
-                        "max_dist_std_m=M, camera_time_offset_s=S, align_clocks=false (keep the sources' raw "
-                        "times; by default tum and aria camera clocks are shifted to start with the body), "
-                        "role.ROLE=JOINT, model.NAME=FILE, object_name=NAME, motion=static|floor|hinge "
-                        "(which apply depends on KIND; see hops_graph.io.importers)")
-    s.add_argument("--force", action="store_true",
-                   help="replace --out if it is a capture folder written before (never any other folder)")
-    s.set_defaults(func=_cmd_import)
-
-    s = sub.add_parser("export", help="write a result in standard formats: tum, bvh, ply, ireplica",
-                       description="hops-graph export RESULT --to tum|bvh|ply|ireplica [--out DIR]: TUM files of "
-                                   "head, root and objects (evo reads them), a BVH of the refined body (Blender, "
-                                   "game engines), PLY of the objects and body at chosen frames, iReplica JSON of "
-                                   "per-frame object poses.")
-    s.add_argument("result", help="result folder")
-    s.add_argument("--to", required=True, help="tum, bvh, ply or ireplica")
-    s.add_argument("--out", default=None, help="output folder (default RESULT/export-FORMAT)")
-    s.add_argument("--frames", default=None, help="ply: comma-separated body frames")
-    s.add_argument("--capture", default=None,
-                   help="the capture (object models; default: the one the result names, or one found "
-                        "in the demo or bench folder around the result)")
-    s.add_argument("--force", action="store_true",
-                   help="replace --out if it is an export folder written before (never any other folder)")
-    s.set_defaults(func=_cmd_export)
-
-    s = sub.add_parser("evaluate", help="recompute metrics.json of a result folder against a capture",
-                       description="Recompute the measures of a result folder (head and root ATE, MPJPE, "
-                                   "object error, contact gap, ...) against the ground truth of the capture it "
-                                   "was solved on, and write them as JSON (default RESULT/metrics.json).")
-    s.add_argument("result", help="result folder")
-    s.add_argument("--capture", required=True, help="capture folder with gt/ (the one the result was solved on)")
-    s.add_argument("--out", default=None, help="metrics file to write (default RESULT/metrics.json)")
-    s.add_argument("--force", action="store_true", help="replace an existing metrics file")
-    s.set_defaults(func=_cmd_evaluate)
-
-    s = sub.add_parser("bench", help="every solver on a suite of captures: tables, plots, drift cases; or scaling",
-                       description="hops-graph bench [--suite quick|standard|tiny] --out DIR: every solver on "
-                                   "every capture of the suite (simulated once into a cache), results.csv/json, "
-                                   "summary.md, per-capture plots and the drift-correction cases. "
-                                   "hops-graph bench scaling --out DIR: run time and peak memory against "
-                                   "capture length.")
-    s.add_argument("what", nargs="?", default="suite", choices=("suite", "scaling"),
-                   help="suite (default) or scaling")
-    s.add_argument("--suite", default="quick", help="tiny, quick (default) or standard")
-    s.add_argument("--out", required=True, help="output folder (a new or empty folder)")
-    s.add_argument("--force", action="store_true",
-                   help="replace --out if it is a bench folder written before (its captures/ cache is kept)")
-    s.add_argument("--solvers", default="hps,hps-vol,hops,graph,graph-window",
-                   help="comma-separated solver names (default: all five)")
-    s.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
-    s.add_argument("--cache", default=None, help="capture cache folder (default OUT/captures)")
-    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="solver config override (repeatable): SOLVER.KEY=VALUE applies to that solver only "
-                        "(e.g. graph.camera.kernel=huber); KEY=VALUE to every solver whose config has KEY")
-    s.add_argument("--no-plots", action="store_true", help="skip the per-capture PNG plots")
-    s.add_argument("--no-drift", action="store_true", help="skip the drift-correction cases")
-    s.add_argument("--frames", default="1000,4000,16000,54000",
-                   help="scaling: capture lengths in body frames (default 1000,4000,16000,54000)")
-    s.add_argument("--repeats", type=int, default=3, help="scaling: runs per point, the median is kept (default 3)")
-    s.set_defaults(func=_cmd_bench)
-
-    s = sub.add_parser("demo", help="simulate the default scenario into ./hops-demo, solve it, compare",
-                       description="Simulate the default scenario into ./hops-demo/capture, validate it, "
-                                   "solve it with every solver and print their measures side by side.")
-    s.add_argument("--out", default="hops-demo", help="folder to write (default ./hops-demo)")
-    s.add_argument("--force", action="store_true", help="replace --out if it is a demo folder written before")
-    s.add_argument("--solvers", default="hps,hps-vol,hops,graph,graph-window",
-                   help="comma-separated solvers to run (default: all five)")
-    s.add_argument("--scenario", default=None, help="scenario (default drag-chair)")
-    s.add_argument("--seed", type=int, default=0, help="simulator seed (default 0)")
-    s.set_defaults(func=_cmd_demo)
-    return p
+_COMMANDS = {"validate": _cmd_validate, "simulate": _cmd_simulate, "run": _cmd_run, "import": _cmd_import,
+             "export": _cmd_export, "evaluate": _cmd_evaluate, "bench": _cmd_bench, "demo": _cmd_demo}
 
 
 #: Commands whose INFO lines (stages, LM iterations, one line per bench run) are shown by default;

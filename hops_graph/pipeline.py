@@ -12,6 +12,7 @@ from typing import Any
 
 from . import config as cfgmod
 from .core.capture import Capture, read_capture
+from .evaluation.types import Metrics
 from .result import SolveResult, read_result, write_result
 from .solvers import get_solver
 
@@ -26,19 +27,20 @@ def resolve_solver_config(solver_name: str, config_file: str | Path | None = Non
 
 def solve(capture: Capture | str | Path, solver_name: str, config: Any = None,
           evaluate: bool = True) -> SolveResult:
-    """Solve ``capture`` with the named solver; fill ``metrics`` when the capture has ``gt/``."""
+    """Solve ``capture`` with the named solver: a new result holding the config, the wall time
+    (``stats.wall_time_s``, unless the solver set it) and, when the capture has ``gt/``, the
+    measures (``metrics``). The solver's own result is not changed."""
     cap = capture if isinstance(capture, Capture) else read_capture(capture)
     solver = get_solver(solver_name)
     cfg = config if config is not None else solver.default_config()
     t0 = time.perf_counter()
     res = solver.solve(cap, cfg)
     wall = time.perf_counter() - t0
-    res.stats.setdefault("wall_time_s", wall)
-    res.config = cfg
+    res = res.evolve(stats=res.stats.with_wall_time(wall), config=cfg)
     if evaluate and cap.gt is not None:
         from .evaluation.metrics import evaluate as evaluate_result
 
-        res.metrics = evaluate_result(res, cap)
+        res = res.evolve(metrics=Metrics.from_dict(evaluate_result(res, cap)))
     log.info("%s on %s: %.2f s", solver_name, cap.meta.name, wall)
     return res
 
@@ -62,7 +64,7 @@ def run_to_folder(capture: str | Path, solver_name: str, out: str | Path,
     cfg = resolve_solver_config(solver_name, config_file, sets)
     res = solve(capture, solver_name, cfg)
     if isinstance(capture, (str, Path)):
-        res.stats["capture_path"] = str(Path(capture).resolve())  # for export (object models)
+        res = res.evolve(capture_path=Path(capture).resolve())  # for export (object models)
     write_result(res, out, overwrite=overwrite, inputs=inputs)
     return res
 
@@ -72,7 +74,7 @@ def check_same_capture(res: SolveResult, cap: Capture, capture_path: str | Path)
     from .errors import CaptureError
 
     n_res, n_cap = res.body.n_frames, cap.body.n_frames
-    solved_on = res.stats.get("capture_path") if isinstance(res.stats, dict) else None
+    solved_on = res.capture_path
     where = f" ({solved_on})" if solved_on else ""
     if n_res != n_cap or (n_res and (abs(float(res.body.t[0]) - float(cap.body.t[0])) > 1e-6
                                      or abs(float(res.body.t[-1]) - float(cap.body.t[-1])) > 1e-6)):
@@ -86,11 +88,12 @@ def check_same_capture(res: SolveResult, cap: Capture, capture_path: str | Path)
 
 
 def evaluate_folder(result: str | Path, capture: str | Path, out: str | Path | None = None,
-                    overwrite: bool = False) -> dict:
+                    overwrite: bool = False) -> Metrics:
     """``hops-graph evaluate``: recompute the measures of a result folder against a capture.
 
-    Writes ``out`` (default ``RESULT/metrics.json``) atomically; an existing file is replaced
-    only with ``overwrite``, and only when it is a metrics file of ours.
+    Returns them as :class:`~hops_graph.evaluation.types.Metrics`. Writes ``out`` (default
+    ``RESULT/metrics.json``) atomically; an existing file is replaced only with ``overwrite``, and
+    only when it is a metrics file of ours.
     """
     from .errors import CaptureError
     from .evaluation.metrics import evaluate as evaluate_result
@@ -112,10 +115,10 @@ def evaluate_folder(result: str | Path, capture: str | Path, out: str | Path | N
     if cap.gt is None:
         raise CaptureError(Path(capture) / "gt", "the capture has no ground truth to evaluate against")
     check_same_capture(res, cap, capture)
-    metrics = evaluate_result(res, cap)
+    metrics = Metrics.from_dict(evaluate_result(res, cap))
     import json
 
     from .result import _jsonable
 
-    write_file_atomic(dest, json.dumps(_jsonable(metrics), indent=2))
+    write_file_atomic(dest, json.dumps(_jsonable(metrics.to_dict()), indent=2))
     return metrics

@@ -2,14 +2,20 @@
 
 :class:`SolveResult` holds the refined body (as a :class:`~hops_graph.core.capture.BodyStream` in the
 scene frame W), every object's pose at every body frame, the resolved configuration, the run
-time of each stage and solver statistics. :func:`write_result` writes the result folder of
-``docs/format.md`` (atomically); :func:`read_result` reads it back.
+time of each stage, the solver's statistics (:class:`~hops_graph.stats.SolveStats`), the
+measures against the ground truth (:class:`~hops_graph.evaluation.types.Metrics`) and the path of
+the capture it was solved from. :func:`write_result` writes the result folder of
+``docs/format.md`` (atomically); :func:`read_result` reads it back, folders written before the
+typed statistics too.
+
+``stats.json`` keeps the capture's path where it always was, as ``stats.capture_path`` (written
+when :attr:`SolveResult.capture_path` is set); reading a folder moves it back to the field.
 """
 from __future__ import annotations
 
 import json
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -21,6 +27,11 @@ from .core.capture import BodyStream
 from .core.geometry import make_pose, pose_to_tum
 from .core.kinematics import forward_kinematics
 from .errors import CaptureError
+from .evaluation.types import Metrics, as_metrics, metrics_dict
+from .stats import SolveStats
+
+#: The key of ``stats.json``'s ``stats`` object that holds :attr:`SolveResult.capture_path`.
+CAPTURE_PATH_KEY = "capture_path"
 
 
 @dataclass
@@ -32,9 +43,13 @@ class SolveResult:
     ``objects`` maps an object name to ``T_world_object`` (N,4,4) at every body frame;
     ``object_covariance`` optionally maps a name to (N,6,6) marginal covariances (tangent space,
     rotation first, rad^2 and m^2); ``T_head_camera`` the camera-to-head calibration the solver
-    used (4,4) or None; ``stage_times`` seconds per stage; ``stats`` free-form solver statistics
-    (iterations, error per factor family before/after, ...); ``metrics`` filled by
-    :mod:`hops_graph.evaluation.metrics` when the capture has ``gt/``.
+    used (4,4) or None; ``stage_times`` seconds per stage; ``stats`` the solver's statistics
+    (:class:`~hops_graph.stats.SolveStats`: iterations, error per factor family before/after,
+    calibration, the solver's own figures); ``metrics`` the measures
+    (:class:`~hops_graph.evaluation.types.Metrics`), set by :func:`hops_graph.pipeline.solve` when
+    the capture has ``gt/``; ``capture_path`` the capture folder the result was solved from, when
+    it was read from one (``hops-graph run``; the exporters find the object models there).
+    A plain dict given for ``stats`` or ``metrics`` is wrapped in its type.
     """
 
     solver: str
@@ -44,10 +59,18 @@ class SolveResult:
     objects: dict[str, np.ndarray]
     config: Any = None
     stage_times: dict[str, float] = field(default_factory=dict)
-    stats: dict = field(default_factory=dict)
-    metrics: dict | None = None
+    stats: SolveStats = field(default_factory=SolveStats)
+    metrics: Metrics | None = None
     object_covariance: dict[str, np.ndarray] | None = None
     T_head_camera: np.ndarray | None = None
+    capture_path: Path | None = None
+
+    def __post_init__(self):
+        if not isinstance(self.stats, SolveStats):
+            self.stats = SolveStats.from_dict(self.stats)
+        self.metrics = as_metrics(self.metrics)
+        if self.capture_path is not None:
+            self.capture_path = Path(self.capture_path)
 
     @property
     def t(self) -> np.ndarray:
@@ -84,6 +107,25 @@ class SolveResult:
     def runtime_s(self) -> float:
         return float(sum(self.stage_times.values()))
 
+    def evolve(self, **changes) -> SolveResult:
+        """A new result with ``changes`` (:func:`dataclasses.replace`); the forward kinematics
+        already computed are kept when the body is not among them."""
+        new = replace(self, **changes)
+        if "body" not in changes and "_fk" in self.__dict__:
+            new.__dict__["_fk"] = self.__dict__["_fk"]
+        return new
+
+    def format_stages(self) -> str:
+        """``registration 0.80 s, build 0.97 s, ...``: the time of each stage."""
+        return ", ".join(f"{k} {v:.2f} s" for k, v in self.stage_times.items())
+
+    def stats_dict(self) -> dict:
+        """The ``stats`` object of ``stats.json``: the solver's statistics, then the capture's path."""
+        d = self.stats.to_dict()
+        if self.capture_path is not None:
+            d[CAPTURE_PATH_KEY] = str(self.capture_path)
+        return d
+
 
 def _jsonable(x):
     if isinstance(x, dict):
@@ -117,13 +159,12 @@ def write_result(res: SolveResult, out: str | Path, overwrite: bool = False,
 
     The folder is written beside ``out`` and swapped in complete (:mod:`hops_graph.outputs`). An
     existing non-empty ``out`` is replaced only with ``overwrite`` and only when it is a result
-    folder of ours; ``out`` may never be nor contain the capture (``res.stats['capture_path']``)
+    folder of ours; ``out`` may never be nor contain the capture (``res.capture_path``)
     or one of ``inputs``. Raises :class:`~hops_graph.outputs.OutputError` otherwise.
     """
     from .outputs import claim_output, staged_dir
 
-    cap_path = res.stats.get("capture_path") if isinstance(res.stats, dict) else None
-    ins = [*inputs, *([cap_path] if cap_path else [])]
+    ins = [*inputs, *([res.capture_path] if res.capture_path is not None else [])]
     dest = claim_output(out, "result", force=overwrite, inputs=ins)
     with staged_dir(dest) as tmp:
         b = res.body
@@ -157,9 +198,9 @@ def write_result(res: SolveResult, out: str | Path, overwrite: bool = False,
         write_json(tmp / "stats.json", {"format": RESULT_FORMAT, "version": RESULT_VERSION,
                                         "solver": res.solver, "capture": res.capture_name,
                                         "stage_times_s": res.stage_times, "runtime_s": res.runtime_s,
-                                        "stats": res.stats})
+                                        "stats": res.stats_dict()})
         if res.metrics is not None:
-            write_json(tmp / "metrics.json", res.metrics)
+            write_json(tmp / "metrics.json", metrics_dict(res.metrics))
     return dest
 
 
@@ -226,8 +267,11 @@ def _read_result(root: Path) -> SolveResult:
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
             raise CaptureError(root / "config.toml", f"is not valid TOML ({e})") from None
     metrics = _json("metrics.json")
+    solver_stats = dict(stats.get("stats") or {})
+    cap_path = solver_stats.pop(CAPTURE_PATH_KEY, None)
     return SolveResult(solver=str(stats.get("solver", "unknown")), capture_name=str(stats.get("capture", root.name)),
                        body=body, roles=roles, objects=objects, config=config,
-                       stage_times=stats.get("stage_times_s", {}), stats=stats.get("stats", {}),
+                       stage_times=stats.get("stage_times_s", {}), stats=SolveStats.from_dict(solver_stats),
                        metrics=metrics, object_covariance=cov or None,
-                       T_head_camera=d.get("T_head_camera"))
+                       T_head_camera=d.get("T_head_camera"),
+                       capture_path=Path(cap_path) if isinstance(cap_path, str) and cap_path else None)

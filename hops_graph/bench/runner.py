@@ -38,7 +38,8 @@ from pathlib import Path
 from typing import Iterable
 
 from ..errors import ConfigError
-from .records import MOVE_DEG, MOVE_M, BenchResult, RunRecord  # noqa: F401 (their home is .records)
+from ..evaluation.types import Metrics
+from .records import BenchResult, RunRecord
 from .report import process_command, write_report
 from .suite import CaptureSpec, ensure_capture, suite_with_skips
 
@@ -64,15 +65,14 @@ def _put(rec: RunRecord, key: str, value, reason: str | None) -> None:
         rec.reasons[key] = reason or "no value"
 
 
-def _fill_measures(rec: RunRecord, metrics: dict) -> None:
-    reasons = metrics.get("reasons", {}) or {}
-    for k, v in (metrics.get("overall") or {}).items():
+def _fill_measures(rec: RunRecord, metrics: Metrics) -> None:
+    for k, v in (metrics.overall or {}).items():
         if v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)):
-            _put(rec, k, v, reasons.get(f"overall.{k}"))
-    for name, o in (metrics.get("objects") or {}).items():
+            _put(rec, k, v, metrics.reason(f"overall.{k}"))
+    for name, o in (metrics.objects or {}).items():
         for k in OBJECT_MEASURES:
             if k in o:
-                _put(rec, f"objects.{name}.{k}", o[k], reasons.get(f"objects.{name}.{k}"))
+                _put(rec, f"objects.{name}.{k}", o[k], metrics.reason(f"objects.{name}.{k}"))
 
 
 def object_motion(objects: dict) -> tuple[float, float] | None:
@@ -116,7 +116,7 @@ def solve_one(capture, capture_name: str, solver: str, sets: Iterable[str] = (),
         rec.frames = int(cap.body.n_frames)
         cfg = resolve_solver_config(solver, None, list(sets))
         res = solve(cap, solver, cfg)
-        wall = _finite(res.stats.get("wall_time_s")) or (time.perf_counter() - t0)
+        wall = _finite(res.stats.wall_time_s) or (time.perf_counter() - t0)
         if res.metrics is None:
             raise ConfigError(f"capture {capture_name} has no gt/: nothing to benchmark against")
         _fill_measures(rec, res.metrics)

@@ -36,6 +36,7 @@ from ..core.kinematics import forward_kinematics
 from .lm import levenberg_marquardt
 from ..reference.registration import register
 from ..result import SolveResult
+from ..stats import Calibration, RegistrationInfo, SolveStats
 from ..solvers import Solver
 
 log = logging.getLogger(__name__)
@@ -242,7 +243,7 @@ def objects_at_frames(p: Problem, obj_kf: dict[str, np.ndarray]) -> dict[str, np
 
 
 def assemble(p: Problem, solver: str, root_kf: np.ndarray, obj_kf: dict, offsets: dict,
-             T_head_camera: np.ndarray, stats: dict, stage_times: dict) -> SolveResult:
+             T_head_camera: np.ndarray, stats: SolveStats, stage_times: dict) -> SolveResult:
     body = _body_at_frames(p, root_kf)
     hand = hand_offsets_at_frames(p, offsets)
     if hand:
@@ -252,23 +253,26 @@ def assemble(p: Problem, solver: str, root_kf: np.ndarray, obj_kf: dict, offsets
         rv = body.local_rotvec.copy()
         rv[:, 1:] = new[:, 1:]
         body = replace(body, local_rotvec=rv)
-        stats["hand_offset_max_m"] = float(max(np.linalg.norm(d, axis=1).max() for d in hand.values()))
+        stats = replace(stats, extra={**stats.extra, "hand_offset_max_m":
+                                      float(max(np.linalg.norm(d, axis=1).max() for d in hand.values()))})
     return SolveResult(solver=solver, capture_name=p.capture.meta.name, body=body,
                        roles=dict(p.capture.meta.body_roles), objects=objects_at_frames(p, obj_kf),
                        stage_times=stage_times, stats=stats, T_head_camera=T_head_camera)
 
 
-def calibration_stats(p: Problem, values) -> dict:
-    from ..evaluation.metrics import rotation_angle
+def calibration_stats(p: Problem, values) -> Calibration:
+    """The refined calibration in ``values`` and how far it moved from the registration."""
+    from ..core.geometry import rotation_angle
 
     C = values.atPose3(p.key_head_camera).matrix()
     W = values.atPose3(p.key_world).matrix()
-    return {"camera_time_offset_s": float(values.atVector(p.key_offset)[0]),
-            "camera_time_offset_registration_s": float(p.reg.camera_time_offset_s),
-            "T_head_camera": C.tolist(), "T_world_imu": W.tolist(),
-            "head_camera_change_m": float(np.linalg.norm(C[:3, 3] - p.reg.T_head_camera[:3, 3])),
-            "head_camera_change_deg": float(np.degrees(rotation_angle(p.reg.T_head_camera[:3, :3].T @ C[:3, :3]))),
-            "world_imu_change_m": float(np.linalg.norm(W[:3, 3] - p.reg.T_world_imu[:3, 3]))}
+    return Calibration(
+        camera_time_offset_s=float(values.atVector(p.key_offset)[0]),
+        camera_time_offset_registration_s=float(p.reg.camera_time_offset_s),
+        T_head_camera=np.array(C, dtype=np.float64), T_world_imu=np.array(W, dtype=np.float64),
+        head_camera_change_m=float(np.linalg.norm(C[:3, 3] - p.reg.T_head_camera[:3, 3])),
+        head_camera_change_deg=float(np.degrees(rotation_angle(p.reg.T_head_camera[:3, :3].T @ C[:3, :3]))),
+        world_imu_change_m=float(np.linalg.norm(W[:3, 3] - p.reg.T_world_imu[:3, 3])))
 
 
 def object_covariances(p: Problem, graph, values) -> dict[str, np.ndarray]:
@@ -331,8 +335,7 @@ def solve_graph(capture: Capture, cfg: GraphConfig) -> SolveResult:
     values = p.values()
     t2 = time.perf_counter()
     times["build"] += t2 - t1
-    stats: dict = {"keyframes": int(len(p.kf)), "variables": len(p.variables),
-                   "camera_factors": len(cams), "registration": {"estimated": list(reg.estimated)}}
+    extra: dict = {"keyframes": int(len(p.kf)), "variables": len(p.variables), "camera_factors": len(cams)}
     stages = []
     graph = whole_graph(p.factors + cams)
     log.info("graph: %d keyframes, %d variables, %d factors (%d camera)", len(p.kf), len(p.variables),
@@ -359,12 +362,12 @@ def solve_graph(capture: Capture, cfg: GraphConfig) -> SolveResult:
     t3 = time.perf_counter()
     times["solve"] = t3 - t2
     fams = family_graphs(final)
-    stats["error_before"] = family_errors(fams, values)
-    stats["error_after"] = family_errors(fams, res.values)
-    stats["stages"] = stages
-    stats["iterations"] = int(sum(s["iterations"] for s in stages))
-    stats["calibration"] = calibration_stats(p, res.values)
-    stats["camera_inlier_share"] = camera_inlier_share(final, res.values, cc.kernel_width)
+    extra["stages"] = stages
+    extra["camera_inlier_share"] = camera_inlier_share(final, res.values, cc.kernel_width)
+    stats = SolveStats(registration=RegistrationInfo(tuple(reg.estimated)),
+                       iterations=int(sum(s["iterations"] for s in stages)),
+                       error_before=family_errors(fams, values), error_after=family_errors(fams, res.values),
+                       calibration=calibration_stats(p, res.values), extra=extra)
     root_kf, obj_kf, offs = keyframe_estimates(p, res.values)
     C = res.values.atPose3(p.key_head_camera).matrix()
     out = assemble(p, "graph", root_kf, obj_kf, offs, C, stats, times)

@@ -47,6 +47,7 @@ from .problem import Problem
 from .lm import LMConfig
 from .smoother import FixedLagSmoother
 from ..result import SolveResult
+from ..stats import RegistrationInfo, SolveStats
 from ..solvers import Solver
 
 log = logging.getLogger(__name__)
@@ -365,17 +366,18 @@ def solve_window(capture: Capture, cfg: GraphConfig) -> SolveResult:
     t3 = time.perf_counter()
     times["solve"] = t3 - t2
     duration = float(capture.body.t[-1] - capture.body.t[0])
-    stats = {"keyframes": K, "variables": len(p.variables), "camera_factors": n_cams,
+    figures = dict(run.stats)
+    iterations = figures.pop("iterations")
+    extra = {"keyframes": K, "variables": len(p.variables), "camera_factors": n_cams,
              "lag_s": cfg.window.lag_s, "update_s": cfg.window.update_s,
-             "realtime_factor": duration / max(times["solve"], 1e-9),
-             "registration": {"estimated": list(reg.estimated)}, **run.stats}
+             "realtime_factor": duration / max(times["solve"], 1e-9), **figures}
     import gtsam
 
     final = gtsam.Values(sm.values)
     for key in (p.key_offset, p.key_head_camera, p.key_world):
         if not final.exists(key):
             final.insert(key, sm.estimate(key))
-    stats["calibration"] = calibration_stats(p, final)
+    calibration = calibration_stats(p, final)
     # error per family before (the initial values) and after (each variable's value when it left
     # the window, or at the end), over the whole problem, camera localizations at the final offset
     every = gtsam.Values()
@@ -384,10 +386,12 @@ def solve_window(capture: Capture, cfg: GraphConfig) -> SolveResult:
     for key in sm.values.keys():
         if not every.exists(key):
             every.insert(key, read_key(sm.values, int(key)))
+    errors = {}
     if every.size() == len(p.variables):
         fams = family_graphs(p.factors + camera_factors(p, float(final.atVector(p.key_offset)[0]), cfg.camera.kernel))
-        stats["error_before"] = family_errors(fams, p.values())
-        stats["error_after"] = family_errors(fams, every)
+        errors = {"error_before": family_errors(fams, p.values()), "error_after": family_errors(fams, every)}
+    stats = SolveStats(registration=RegistrationInfo(tuple(reg.estimated)), iterations=int(iterations),
+                       calibration=calibration, extra=extra, **errors)
     out = assemble(p, "graph-window", root_kf, obj_kf, offs, final.atPose3(p.key_head_camera).matrix(), stats, times)
     times["assemble"] = time.perf_counter() - t3
     return out

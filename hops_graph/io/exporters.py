@@ -125,7 +125,7 @@ def find_capture(result_dir: str | Path, res: SolveResult | None = None,
     """The capture a result was solved from.
 
     ``capture`` if given (read and validated); else the path ``hops-graph run`` recorded in
-    ``stats.json`` (``stats.capture_path``) if that folder still holds the capture; else the
+    ``stats.json`` (:attr:`SolveResult.capture_path`) if that folder still holds the capture; else the
     demo layout: a folder ``capture`` next to the result folder whose ``meta.json`` name is the
     result's capture name.
     If none is found, raises :class:`CaptureError` when ``required``, else returns None.
@@ -139,7 +139,7 @@ def find_capture(result_dir: str | Path, res: SolveResult | None = None,
             log.warning("capture %s is named '%s' but the result %s was solved from '%s'",
                         capture, cap.meta.name, root, res.capture_name)
         return cap
-    recorded = (res.stats or {}).get("capture_path")
+    recorded = res.capture_path
     candidates = [(Path(recorded), "recorded in the result's stats.json")] if recorded else []
     # the demo layout (<demo>/capture next to <demo>/<solver>), then a bench folder's cache
     # (<bench>/captures/<capture folder> for <bench>/results/<capture folder>/<solver>)

@@ -37,6 +37,7 @@ import numpy as np
 from ..core.capture import BodyStream, Capture, ContactInterval
 from ..errors import SolverError
 from ..result import SolveResult
+from ..stats import RegistrationInfo, SolveStats
 from ..solvers import Solver
 from .anchors import Anchor, object_anchors
 # the settings and the small steps live in .config and .steps; re-exported here, where the
@@ -81,7 +82,7 @@ class _State:
     body: BodyStream
     objects: dict[str, np.ndarray]
     stage_times: dict[str, float]
-    stats: dict
+    extra: dict  # the reference solvers' SolveStats.extra (keys listed in hops_graph.stats)
 
 
 def _timed(state: _State, name: str, t0: float) -> float:
@@ -133,13 +134,11 @@ def solve_reference(capture: Capture, cfg: HopsConfig, variant: Variant = "hops"
     """Run the reference pipeline (``hops``) or one of its baselines (``hps``, ``hps-vol``)."""
     _check_inputs(capture, cfg)
     t0 = time.perf_counter()
-    state = _State(capture.body, {}, {}, {"variant": variant})
+    state = _State(capture.body, {}, {}, {})
     bends: list[tuple[str, BendResult]] = []
 
     with _step(variant, "registration"):
         reg = register(capture, cfg.registration)
-        state.stats["registration"] = {"estimated": list(reg.estimated),
-                                       "camera_time_offset_s": reg.camera_time_offset_s}
         state.body = body_in_world(capture.body, reg.T_world_imu)
     t0 = _timed(state, "registration", t0)
 
@@ -148,8 +147,8 @@ def solve_reference(capture: Capture, cfg: HopsConfig, variant: Variant = "hops"
         x, _ = fk(state.body)
         head = x[:, capture.role_index("head")]
         control = camera_head_controls(capture, reg, cfg.gate)
-        state.stats["head_control_points"] = int(np.isfinite(control[:, 0]).sum())
-        log.info("%s: bending the head path to %d camera positions", variant, state.stats["head_control_points"])
+        state.extra["head_control_points"] = int(np.isfinite(control[:, 0]).sum())
+        log.info("%s: bending the head path to %d camera positions", variant, state.extra["head_control_points"])
         bent = _bend(head[:, :2], control, cfg.head_tape, bends, "head_tape")
         state.body = apply_xy_correction(state.body, head[:, :2], bent)
     t0 = _timed(state, "head_bending", t0)
@@ -225,7 +224,7 @@ def _interaction(capture: Capture, state: _State, cfg: HopsConfig, c: ContactInt
         tr = state.body.root_translation.copy()
         tr[:, 2] += offset[2]
         state.body = replace(state.body, root_translation=tr)
-    state.stats.setdefault("relocation_offsets_m", []).append(float(np.linalg.norm(offset)))
+    state.extra.setdefault("relocation_offsets_m", []).append(float(np.linalg.norm(offset)))
 
     # tracking from the hands
     x, _ = fk(state.body)
@@ -284,10 +283,12 @@ def _deform_pose(capture: Capture, body: BodyStream, pcfg: PoseBendConfig, s: in
 
 def _finish(capture: Capture, state: _State, reg: RegistrationResult, variant: str,
             bends: list | None = None) -> SolveResult:
-    _report_bends(variant, bends or [], state.stats)
+    _report_bends(variant, bends or [], state.extra)
+    registration = RegistrationInfo(tuple(reg.estimated), float(reg.camera_time_offset_s))
+    stats = SolveStats(variant=variant, registration=registration, extra=state.extra)
     return SolveResult(solver=variant, capture_name=capture.meta.name, body=state.body,
                        roles=dict(capture.meta.body_roles), objects=state.objects,
-                       stage_times=state.stage_times, stats=state.stats,
+                       stage_times=state.stage_times, stats=stats,
                        T_head_camera=reg.T_head_camera)
 
 
