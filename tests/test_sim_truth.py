@@ -16,11 +16,12 @@ import pytest
 from hops_graph.errors import ConfigError
 from hops_graph.core.geometry import rotation_angle, transform_points, yaw_of
 from hops_graph.core.kinematics import forward_kinematics
-from hops_graph.sim.motion import (Path2D, arm_chain, correct_arm_ik, ease, posture_shoulders,
-                                   two_bone_ik, walk_timing)
-from hops_graph.sim.scenarios import (DEFAULT_SCENARIO, SCENARIOS, ScenarioConfig, build_truth,
-                                      contact_errors)
-from hops_graph.sim.scene import ClearanceMap, default_flat
+from hops_graph.core.arm_ik import arm_chain, correct_arm_ik, two_bone_ik
+from hops_graph.sim.clearance import ClearanceMap
+from hops_graph.sim.motion import Path2D, ease, posture_shoulders, walk_timing
+from hops_graph.sim.scenarios import DEFAULT_SCENARIO, SCENARIOS, ScenarioConfig, build_truth
+from hops_graph.sim.scene import default_flat
+from hops_graph.sim.truth import contact_errors
 from hops_graph.core.skeleton import default_skeleton
 
 CMU = Path(__file__).resolve().parents[1].parent / "shared/data/real/cmu_mocap"

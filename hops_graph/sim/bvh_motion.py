@@ -7,13 +7,14 @@ both hands are close together in front of the body, 0.25-1.3 m high, and moving;
 ``ScenarioConfig.bvh_contact_s``), and a floor-bound crate with a pull handle is made to follow
 the hands over it: the handle bar's position from the hands' midpoint, the yaw from the
 left-right hand vector, both smoothed, held still for the first and last 0.3 s of the contact and
-never moving outside it; the crate body sits behind the bar, clear of the legs. When the hands
+never moving outside it; the crate body sits behind the bar, clear of the legs (the crate's
+design is :mod:`.bvh_crate`). When the hands
 hold nothing (a walk), the crate is pushed like a cart ahead of the smoothed root path instead,
 from 40 % of the clip to its end. Where the contact points would be out of reach, the interval
 is shortened to the part that is in reach (or a ConfigError says so). The clip is rotated and
 translated in XY to the place of the living room where its path and the crate's sweep keep the
 most clearance. Finally both arms are corrected by IK
-(:func:`~hops_graph.sim.motion.correct_arm_ik`, which keeps the recorded elbow swivel) so that
+(:func:`~hops_graph.core.arm_ik.correct_arm_ik`, which keeps the recorded elbow swivel) so that
 the wrists sit exactly on the crate's contact points, blending in and out over 0.4 s.
 
 So that the head camera sees the resting crate from afar (>= 1.5 m) before and after the contact,
@@ -35,22 +36,21 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial.transform import Rotation, Slerp
 
-from ..io.bvh import read_bvh
+from ..core.arm_ik import arms_onto_object
 from ..core.capture import ContactInterval
-from ..errors import ConfigError
-from ..core.geometry import make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix, transform_points, yaw_of
+from ..core.geometry import make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix, yaw_of
 from ..core.kinematics import forward_kinematics_matrices
-from ..core.arm_ik import arm_chain, arms_onto_object
+from ..errors import ConfigError
+from ..io.bvh import read_bvh
+from ..limits import MAX_SIM_DURATION_S
+from .bvh_crate import CRATE_DEPTH, choose_contact, design_crate, target_reach
 from .motion import ease, smootherstep
-from .scene import ClearanceMap, crate_spec, default_flat, room_points
+from .clearance import ClearanceMap
+from .scene import default_flat, room_points
 from .truth import ContactTruth, ObjectTruth, Truth, check_contacts
 
 log = logging.getLogger(__name__)
 
-#: Crate depth along the pulling direction, m.
-CRATE_DEPTH = 0.5
-#: The object holds still for this long at each end of the contact, s.
-HOLD_S = 0.3
 #: Hands blend from the recorded motion onto the contact points over this long, s.
 BLEND_S = 0.4
 #: The clip's playback speeds up from rest / slows down to rest over this long at its ends, s.
@@ -105,54 +105,6 @@ def resample_clip(t: np.ndarray, rotvec: np.ndarray, root: np.ndarray, rate_hz: 
     return tn - t[0], out, tr
 
 
-def choose_contact(t: np.ndarray, x: np.ndarray, R_root: np.ndarray, il: int, ir: int,
-                   rate_hz: float) -> tuple[int, int, str]:
-    """Contact frames (first, last) where both hands are within 0.6 m of each other, their
-    midpoint 0.1 m or more in front of the root and 0.25-1.3 m high, and it moves faster than
-    0.15 m/s (longest such run, gaps below 0.5 s closed, widened by 0.3 s); else the middle half."""
-    n = len(t)
-    mid = 0.5 * (x[:, il] + x[:, ir])
-    gap = np.linalg.norm(x[:, il] - x[:, ir], axis=1)
-    fwd = R_root[:, :2, 0]
-    fwd = fwd / np.maximum(np.linalg.norm(fwd, axis=1, keepdims=True), 1e-9)
-    ahead = np.einsum("ni,ni->n", mid[:, :2] - x[:, 0, :2], fwd)
-    sm = ndimage.gaussian_filter1d(mid[:, :2], 0.25 * rate_hz, axis=0, mode="nearest")
-    speed = np.linalg.norm(np.gradient(sm, 1.0 / rate_hz, axis=0), axis=1)
-    ok = (gap < 0.6) & (ahead > 0.1) & (mid[:, 2] > 0.25) & (mid[:, 2] < 1.3) & (speed > 0.15)
-    ok = ndimage.binary_closing(ok, structure=np.ones(max(1, int(0.5 * rate_hz))))
-    lab, k = ndimage.label(ok)
-    margin = int(round(0.5 * rate_hz))
-    if k:
-        sizes = ndimage.sum(ok, lab, index=np.arange(1, k + 1))
-        best = int(np.argmax(sizes)) + 1
-        idx = np.flatnonzero(lab == best)
-        pad = int(round(0.3 * rate_hz))
-        a, b = max(idx[0] - pad, margin), min(idx[-1] + pad, n - 1 - margin)
-        if (b - a) / rate_hz >= 1.5:
-            return int(a), int(b), "hands"
-    return n // 4, (3 * n) // 4, "middle"
-
-
-def _follow(ref_xy: np.ndarray, ref_yaw: np.ndarray, offset: float, k0: int, k1: int, rate_hz: float,
-            hold_s: tuple[float, float]) -> np.ndarray:
-    """Planar crate poses (x, y, yaw) (N,3): ``offset`` m ahead of a reference trajectory over the
-    contact k0..k1, held still for ``hold_s`` (start, end) s at its ends and easing in and out over
-    0.5 s, exactly constant outside the contact."""
-    n = len(ref_xy)
-    q = np.column_stack([ref_xy + offset * np.column_stack([np.cos(ref_yaw), np.sin(ref_yaw)]), ref_yaw])
-    a = k0 + int(round(hold_s[0] * rate_hz))
-    b = k1 - int(round(hold_s[1] * rate_hz))
-    r = max(1, min(int(round(0.5 * rate_hz)), (b - a) // 3))
-    k = np.arange(n)
-    w_in = smootherstep((k - a) / r)[:, None]
-    w_out = smootherstep((b - k) / r)[:, None] if b < n - 1 else np.ones((n, 1))
-    qa, qb = q[a].copy(), q[b].copy()
-    out = q + (1.0 - w_in) * (qa - q) + (1.0 - w_out) * (qb - q)
-    out[k <= a] = qa
-    out[k >= b] = qb
-    return out
-
-
 def _place(room, root_xy: np.ndarray, outline_xy: np.ndarray, rng: np.random.Generator, warn: bool = True):
     """Yaw (rad) and translation (2,) that put the clip where it keeps the most clearance."""
     cm = ClearanceMap(room)
@@ -180,87 +132,6 @@ def _place(room, root_xy: np.ndarray, outline_xy: np.ndarray, rng: np.random.Gen
         log.warning("the BVH clip does not fit the room with clearance (short by %.2f m)", -score)
     return psi, tr, score
 
-
-def _design(x, Rw, parents, offsets, il, ir, k0, k1, how, rate, mode=None):
-    """The crate (planar poses (N,3), spec, contacts) for contact frames k0..k1. ``mode`` "hands"
-    follows the hands when they are close together in front of the body, "body" pushes a cart-like
-    crate ahead of the body otherwise (then a "middle" contact runs from 40 % of the clip to its end)."""
-    n = len(x)
-    mid = 0.5 * (x[:, il] + x[:, ir])
-    lr = x[:, il] - x[:, ir]
-    sel = slice(k0, k1 + 1)
-    if mode is None:
-        fwd = Rw[:, 0, :2, 0]
-        ahead = np.einsum("ni,ni->n", mid[:, :2] - x[:, 0, :2], fwd / np.linalg.norm(fwd, axis=1, keepdims=True))
-        mode = "hands" if (np.linalg.norm(lr[sel], axis=1).mean() < 0.6 and ahead[sel].mean() > 0.1) else "body"
-        if mode == "body" and how == "middle":
-            k0, k1 = int(0.4 * n), n - 1
-            sel = slice(k0, k1 + 1)
-    chains = [arm_chain(parents, offsets, j) for j in (il, ir)]
-    if mode == "hands":
-        # follow the hands: midpoint and the left-right vector, smoothed
-        width_h = float(np.linalg.norm(lr[sel], axis=1).mean())
-        low = []  # the crate's top: the hands' mean height, raised where a stretched arm cannot reach
-        for j, chain in zip((il, ir), chains):
-            S = x[sel, chain.shoulder]
-            horiz = np.linalg.norm(x[sel, j, :2] - S[:, :2], axis=1)
-            low.append(S[:, 2] - np.sqrt(np.maximum((0.95 * chain.length) ** 2 - horiz ** 2, 0.0)))
-        top = float(np.clip(max(mid[sel, 2].mean(), float(np.max(low)) + 0.02), 0.27, 1.12))
-        ref_xy = ndimage.gaussian_filter1d(mid[:, :2], 0.2 * rate, axis=0, mode="nearest")
-        ref_yaw = ndimage.gaussian_filter1d(np.unwrap(np.arctan2(-lr[:, 0], lr[:, 1])), 0.4 * rate, mode="nearest")
-        q = _follow(ref_xy, ref_yaw, 0.0, k0, k1, rate, (HOLD_S, HOLD_S))
-    else:
-        # the hands do not hold anything: a cart-like crate pushed ahead of the body
-        width_h = 0.8 * float(np.linalg.norm(x[0, chains[0].shoulder] - x[0, chains[1].shoulder]))
-        L = min(c.length for c in chains)
-        a = 0.3 * L / 0.58
-        hs = float(np.median([np.median(x[sel, c.shoulder, 2]) for c in chains]))
-        top = float(np.clip(hs - np.sqrt(max((0.82 * L) ** 2 - a ** 2, 0.0)), 0.27, 1.12))
-        ref_xy = ndimage.gaussian_filter1d(x[:, 0, :2], 0.5 * rate, axis=0, mode="nearest")
-        ref_yaw = ndimage.gaussian_filter1d(np.unwrap(yaw_of(Rw[:, 0])), 0.5 * rate, mode="nearest")
-        q = _follow(ref_xy, ref_yaw, a, k0, k1, rate, (0.0, HOLD_S if k1 < n - 1 else 0.0))
-    # keep the crate clear of the legs and trunk: a handle bar at the hands, the crate behind it
-    arm = _arm_joints(parents, chains)
-    span = max(0.4, width_h + 0.1)
-    box_h = float(np.clip(top - 0.12, 0.25, 0.8))
-    c, s = np.cos(q[sel, 2]), np.sin(q[sel, 2])
-    rel = x[sel][:, ~arm, :2] - q[sel, None, :2]
-    fx = c[:, None] * rel[..., 0] + s[:, None] * rel[..., 1]
-    fy = -s[:, None] * rel[..., 0] + c[:, None] * rel[..., 1]
-    near = (np.abs(fy) < span / 2 + 0.15) & (x[sel][:, ~arm, 2] < box_h + 0.1)
-    gap = float(np.clip((fx[near].max() if near.any() else 0.0) + 0.12, 0.05, 0.8))
-    shift = gap + CRATE_DEPTH / 2
-    q = q.copy()
-    q[:, :2] += shift * np.column_stack([np.cos(q[:, 2]), np.sin(q[:, 2])])
-    spec = crate_spec(width_m=span + 0.06, depth_m=CRATE_DEPTH, height_m=box_h, handle_z_m=top - 0.03,
-                      handle_gap_m=gap, handle_span_m=span)
-    contacts = {"left_hand": np.array([-shift, width_h / 2, top]),
-                "right_hand": np.array([-shift, -width_h / 2, top])}
-    return mode, k0, k1, q, spec, contacts
-
-
-def _arm_joints(parents, chains) -> np.ndarray:
-    """Mask of the joints at or below either shoulder."""
-    J = len(parents)
-    arm = np.zeros(J, bool)
-    for c in chains:
-        arm[c.shoulder] = True
-    for j in range(J):
-        if parents[j] >= 0 and arm[parents[j]]:
-            arm[j] = True
-    return arm
-
-
-def _target_reach(x, q, contacts, parents, offsets, il, ir, k0, k1) -> np.ndarray:
-    """Largest shoulder-to-contact distance over both arms / arm length, at frames k0..k1."""
-    sel = slice(k0, k1 + 1)
-    T = make_pose(rot_z(q[sel, 2]), np.column_stack([q[sel, :2], np.zeros(k1 + 1 - k0)]))
-    out = np.zeros(k1 + 1 - k0)
-    for role, j in (("left_hand", il), ("right_hand", ir)):
-        chain = arm_chain(parents, offsets, j)
-        d = np.linalg.norm(transform_points(T, contacts[role]) - x[sel, chain.shoulder], axis=1)
-        out = np.maximum(out, d / chain.length)
-    return out
 
 
 def _glide(p0: np.ndarray, p1: np.ndarray, speed: float, rate_hz: float) -> np.ndarray:
@@ -306,121 +177,36 @@ def walk_in_out(rv: np.ndarray, root: np.ndarray, u_in: np.ndarray, u_out: np.nd
     return rv_all, np.concatenate([root_in, root, root_out]), a, b
 
 
+
 def build_bvh_truth(path: str | Path, scenario: str, seed: int, cfg) -> Truth:
     """The truth of a BVH clip with a dragged crate following its hands (see the module docstring).
     ``scenario`` only names the result; the interaction is always a two-handed drag."""
     motion = read_bvh(path)
     body = motion.body
     rate = cfg.rate_hz
-    rv, root, t_src = body.local_rotvec, body.root_translation, body.t
-    if body.n_frames > 2:  # a reference T-pose in frame 0 (CMU): drop it
-        d = Rotation.from_rotvec(rv[0]).inv() * Rotation.from_rotvec(rv[1])
-        if np.max(d.magnitude()) > np.deg2rad(20.0):
-            rv, root, t_src = rv[1:], root[1:], t_src[1:]
-    if t_src[-1] - t_src[0] < 2.0:
-        raise ConfigError(f"{path}: the clip is {t_src[-1] - t_src[0]:.2f} s long; at least 2 s are needed")
-    from ..limits import MAX_SIM_DURATION_S
-
-    if t_src[-1] - t_src[0] > MAX_SIM_DURATION_S:
-        raise ConfigError(f"{path}: the clip is {t_src[-1] - t_src[0]:.0f} s long; the simulator takes at most "
-                          f"{MAX_SIM_DURATION_S:g} s (hops_graph.limits.MAX_SIM_DURATION_S)")
-    t, rv, root = resample_clip(t_src, rv, root, rate, warp_times(float(t_src[-1] - t_src[0]), rate))
-    n = len(t)
+    t, rv, root = _clip_at_rate(path, body, rate)
+    n_clip = len(t)
     parents, offsets, names = body.parents, body.offsets, body.joint_names
     roles = dict(motion.roles)
     il, ir = names.index(roles["left_hand"]), names.index(roles["right_hand"])
-    R = rotvec_to_matrix(rv)
-    x, Rw = forward_kinematics_matrices(parents, offsets, R, root)
-
-    if cfg.bvh_contact_s is not None:
-        a, b = (int(round(v * rate)) for v in cfg.bvh_contact_s)
-        if not 0 <= a < b <= n - 1 or (b - a) / rate < 1.5:
-            raise ConfigError(f"bvh_contact_s {cfg.bvh_contact_s} must lie within the clip (0-{t[-1]:.2f} s) "
-                              "and span at least 1.5 s")
-        k0, k1, how = a, b, "config"
-    else:
-        k0, k1, how = choose_contact(t, x, Rw[:, 0], il, ir, rate)
-    plans = [(k0, k1, how, None)]
-    if how != "middle":
-        plans.append((n // 4, (3 * n) // 4, "middle", "body"))
-    for k0, k1, how, mode in plans:
-        for attempt in range(3):
-            mode, k0, k1, q, spec, contacts = _design(x, Rw, parents, offsets, il, ir, k0, k1, how, rate, mode)
-            reach = _target_reach(x, q, contacts, parents, offsets, il, ir, k0, k1)
-            if reach.max() <= 0.999:
-                break
-            # keep the longest stretch where the crate is within reach, and design it again
-            lab, nlab = ndimage.label(reach <= 0.98)
-            if nlab == 0:
-                break
-            sizes = ndimage.sum(np.ones_like(reach), lab, index=np.arange(1, nlab + 1))
-            idx = np.flatnonzero(lab == int(np.argmax(sizes)) + 1)
-            if (idx[-1] - idx[0]) / rate < 1.5:
-                break
-            k0, k1, how = k0 + int(idx[0]), k0 + int(idx[-1]), how + "+reach"
-        if reach.max() <= 0.999:
-            break
-    if reach.max() > 0.999:
-        raise ConfigError(f"{path}: no part of the clip lets both hands hold a floor-bound object (the contact "
-                          f"points lie up to {reach.max():.2f} arm lengths from the shoulders); set "
-                          "ScenarioConfig.bvh_contact_s to a part where the hands are low and in front of the body")
-
-    # walk-in and walk-out: along the head's view at the clip's first frame, towards the clip's
-    # start (so the resting crate comes into view from afar), and backing away from the clip's
-    # last position against the head's view at its last frame (so it stays in view)
-    ih = names.index(roles["head"])
-    fwd0 = _horizontal(Rw[0, 0][:, 0], [1.0, 0.0])
-    u_in = _horizontal(Rw[0, ih][:, 0], fwd0)
-    u_out = -_horizontal(Rw[-1, ih][:, 0], _horizontal(Rw[-1, 0][:, 0], fwd0))
+    x, Rw = forward_kinematics_matrices(parents, offsets, rotvec_to_matrix(rv), root)
+    mode, k0, k1, how, q, spec, contacts = _contact_and_crate(path, cfg, t, x, Rw, parents, offsets, il, ir)
+    u_in, u_out = _walk_directions(Rw, names.index(roles["head"]))
 
     # placement in the room (with the longest walks that fit)
     rng = np.random.default_rng(seed)
     story_rng, scene_rng = rng.spawn(2)
     room = default_flat()
-    outline = spec.outline()
-    ow = []
-    for k in range(k0, k1 + 1, max(1, (k1 - k0) // 30)):
-        c, s = np.cos(q[k, 2]), np.sin(q[k, 2])
-        ow.append(outline @ np.array([[c, s], [-s, c]]) + q[k, :2])
-    ow = np.concatenate(ow)
-    best = None
-    for dist in WALK_DISTANCES_M:
-        ext = walk_in_out(rv, root, u_in, u_out, dist, rate)
-        placed = _place(room, ext[1][:, :2], ow, story_rng, warn=False)
-        if best is None or placed[2] > best[1][2] + 0.1:
-            best = (ext, placed, dist)
-        if placed[2] >= 0.0:
-            best = (ext, placed, dist)
-            break
-    (rv, root, n_in, n_out), (psi, tr, score), walk_m = best
+    (rv, root, n_in, n_out), (psi, tr, score), walk_m = _place_with_walks(room, rv, root, u_in, u_out, spec, q,
+                                                                           k0, k1, rate, story_rng)
     if score < 0:
         log.warning("the BVH clip does not fit the room with clearance (short by %.2f m)", -score)
-    n_clip = n
-    n = len(root)
     k0, k1 = k0 + n_in, k1 + n_in
     q = np.concatenate([np.repeat(q[:1], n_in, axis=0), q, np.repeat(q[-1:], n_out, axis=0)])
-    t = np.arange(n) / rate
-    R = rotvec_to_matrix(rv)
-    P = rot_z(psi)
-    root = root @ P.T
-    root[:, :2] += tr
-    R[:, 0] = P @ R[:, 0]
-    x, Rw = forward_kinematics_matrices(parents, offsets, R, root)
-    qxy = q[:, :2] @ P[:2, :2].T + tr
-    T_obj = make_pose(rot_z(q[:, 2] + psi), np.column_stack([qxy, np.zeros(n)]))
-    T_obj[: k0 + 1] = T_obj[k0].copy()
-    T_obj[k1:] = T_obj[k1].copy()
-
-    # arms onto the contact points
-    nb = int(round(BLEND_S * rate))
-    k = np.arange(n)
-    w = np.where(k < k0, smootherstep(1.0 - (k0 - k) / nb), np.where(k > k1, smootherstep(1.0 - (k - k1) / nb), 1.0))
-    heading = yaw_of(Rw[:, 0])
+    t = np.arange(len(root)) / rate
+    R, root, x, Rw, T_obj = _into_room(rv, root, q, psi, tr, parents, offsets, k0, k1)
     wrists = {role: names.index(roles[role]) for role in ("left_hand", "right_hand")}
-    rr = arms_onto_object(parents, offsets, x, Rw, R, wrists, T_obj, contacts, w, heading)
-    inside = (k >= k0) & (k <= k1)
-    reach = {role: float(r[inside].max()) for role, r in rr.items()}
-    rv = matrix_to_rotvec(R)
+    rv, reach = _arms_onto_crate(parents, offsets, x, Rw, R, wrists, T_obj, contacts, k0, k1, rate)
 
     interval = ContactInterval("crate", float(t[k0]), float(t[k1]), "both")
     obj = ObjectTruth("crate", "drag", spec.model(), T_obj)
@@ -448,3 +234,128 @@ def build_bvh_truth(path: str | Path, scenario: str, seed: int, cfg) -> Truth:
     log.info("BVH truth from %s: %.1f s, contact %.2f-%.2f s (%s), crate %.2f x %.2f x %.2f m",
              path, t[-1], t[k0], t[k1], how, CRATE_DEPTH, spec.parts[0].size[1], spec.parts[0].size[2])
     return truth
+
+
+def _clip_at_rate(path, body, rate: float):
+    """The clip's times (from 0), joint rotation vectors and root translation at ``rate`` Hz,
+    time-warped to start and end at rest (:func:`warp_times`); a first frame that is a reference
+    T-pose (more than 20 deg from the next on some joint) is dropped. Raises ConfigError for a clip
+    shorter than 2 s or longer than MAX_SIM_DURATION_S."""
+    rv, root, t_src = body.local_rotvec, body.root_translation, body.t
+    if body.n_frames > 2:  # a reference T-pose in frame 0 (CMU): drop it
+        d = Rotation.from_rotvec(rv[0]).inv() * Rotation.from_rotvec(rv[1])
+        if np.max(d.magnitude()) > np.deg2rad(20.0):
+            rv, root, t_src = rv[1:], root[1:], t_src[1:]
+    if t_src[-1] - t_src[0] < 2.0:
+        raise ConfigError(f"{path}: the clip is {t_src[-1] - t_src[0]:.2f} s long; at least 2 s are needed")
+    if t_src[-1] - t_src[0] > MAX_SIM_DURATION_S:
+        raise ConfigError(f"{path}: the clip is {t_src[-1] - t_src[0]:.0f} s long; the simulator takes at most "
+                          f"{MAX_SIM_DURATION_S:g} s (hops_graph.limits.MAX_SIM_DURATION_S)")
+    return resample_clip(t_src, rv, root, rate, warp_times(float(t_src[-1] - t_src[0]), rate))
+
+
+def _contact_and_crate(path, cfg, t, x, Rw, parents, offsets, il: int, ir: int):
+    """The contact frames and the crate: ``(mode, k0, k1, how, q, spec, contacts)``. The contact is
+    ``cfg.bvh_contact_s`` or :func:`~.bvh_crate.choose_contact`'s (then the middle half of the clip,
+    pushing, as a second plan); where the contact points are out of reach the interval shrinks to
+    its longest stretch in reach (up to 3 designs a plan). Raises ConfigError when none is in reach."""
+    rate = cfg.rate_hz
+    n = len(t)
+    if cfg.bvh_contact_s is not None:
+        a, b = (int(round(v * rate)) for v in cfg.bvh_contact_s)
+        if not 0 <= a < b <= n - 1 or (b - a) / rate < 1.5:
+            raise ConfigError(f"bvh_contact_s {cfg.bvh_contact_s} must lie within the clip (0-{t[-1]:.2f} s) "
+                              "and span at least 1.5 s")
+        k0, k1, how = a, b, "config"
+    else:
+        k0, k1, how = choose_contact(t, x, Rw[:, 0], il, ir, rate)
+    plans = [(k0, k1, how, None)]
+    if how != "middle":
+        plans.append((n // 4, (3 * n) // 4, "middle", "body"))
+    for k0, k1, how, mode in plans:
+        for attempt in range(3):
+            mode, k0, k1, q, spec, contacts = design_crate(x, Rw, parents, offsets, il, ir, k0, k1, how, rate, mode)
+            reach = target_reach(x, q, contacts, parents, offsets, il, ir, k0, k1)
+            if reach.max() <= 0.999:
+                break
+            # keep the longest stretch where the crate is within reach, and design it again
+            lab, nlab = ndimage.label(reach <= 0.98)
+            if nlab == 0:
+                break
+            sizes = ndimage.sum(np.ones_like(reach), lab, index=np.arange(1, nlab + 1))
+            idx = np.flatnonzero(lab == int(np.argmax(sizes)) + 1)
+            if (idx[-1] - idx[0]) / rate < 1.5:
+                break
+            k0, k1, how = k0 + int(idx[0]), k0 + int(idx[-1]), how + "+reach"
+        if reach.max() <= 0.999:
+            break
+    if reach.max() > 0.999:
+        raise ConfigError(f"{path}: no part of the clip lets both hands hold a floor-bound object (the contact "
+                          f"points lie up to {reach.max():.2f} arm lengths from the shoulders); set "
+                          "ScenarioConfig.bvh_contact_s to a part where the hands are low and in front of the body")
+    return mode, k0, k1, how, q, spec, contacts
+
+
+def _walk_directions(Rw: np.ndarray, ih: int) -> tuple[np.ndarray, np.ndarray]:
+    """Unit planar directions of the walk-in and the walk-out: along the head's view at the clip's
+    first frame, towards the clip's start (so the resting crate comes into view from afar), and
+    backing away from the clip's last position against the head's view at its last frame (so it
+    stays in view)."""
+    fwd0 = _horizontal(Rw[0, 0][:, 0], [1.0, 0.0])
+    u_in = _horizontal(Rw[0, ih][:, 0], fwd0)
+    u_out = -_horizontal(Rw[-1, ih][:, 0], _horizontal(Rw[-1, 0][:, 0], fwd0))
+    return u_in, u_out
+
+
+def _place_with_walks(room, rv, root, u_in, u_out, spec, q, k0: int, k1: int, rate: float, rng):
+    """The clip with the longest walk-in and walk-out of WALK_DISTANCES_M that fits the room, and
+    its placement: ``(walk_in_out(...), _place(...), distance m)``; the first distance whose
+    placement keeps clearance, else the best one (a longer walk wins only by 0.1 m or more)."""
+    outline = spec.outline()
+    ow = []
+    for k in range(k0, k1 + 1, max(1, (k1 - k0) // 30)):
+        c, s = np.cos(q[k, 2]), np.sin(q[k, 2])
+        ow.append(outline @ np.array([[c, s], [-s, c]]) + q[k, :2])
+    ow = np.concatenate(ow)
+    best = None
+    for dist in WALK_DISTANCES_M:
+        ext = walk_in_out(rv, root, u_in, u_out, dist, rate)
+        placed = _place(room, ext[1][:, :2], ow, rng, warn=False)
+        if best is None or placed[2] > best[1][2] + 0.1:
+            best = (ext, placed, dist)
+        if placed[2] >= 0.0:
+            best = (ext, placed, dist)
+            break
+    return best
+
+
+def _into_room(rv, root, q, psi: float, tr, parents, offsets, k0: int, k1: int):
+    """The body and the crate turned by ``psi`` about z and shifted by ``tr`` (2,) in XY: local
+    rotations R (N,J,3,3), root (N,3), forward kinematics (x, Rw), and the crate's poses
+    T_obj (N,4,4), held at their contact-end values outside k0..k1."""
+    n = len(root)
+    R = rotvec_to_matrix(rv)
+    P = rot_z(psi)
+    root = root @ P.T
+    root[:, :2] += tr
+    R[:, 0] = P @ R[:, 0]
+    x, Rw = forward_kinematics_matrices(parents, offsets, R, root)
+    qxy = q[:, :2] @ P[:2, :2].T + tr
+    T_obj = make_pose(rot_z(q[:, 2] + psi), np.column_stack([qxy, np.zeros(n)]))
+    T_obj[: k0 + 1] = T_obj[k0].copy()
+    T_obj[k1:] = T_obj[k1].copy()
+    return R, root, x, Rw, T_obj
+
+
+def _arms_onto_crate(parents, offsets, x, Rw, R, wrists, T_obj, contacts, k0: int, k1: int, rate: float):
+    """Both arms onto the crate's contact points (in place on ``R``), blending in and out over
+    BLEND_S: the rotation vectors (N,J,3) and each arm's largest reach ratio during the contact."""
+    n = len(R)
+    nb = int(round(BLEND_S * rate))
+    k = np.arange(n)
+    w = np.where(k < k0, smootherstep(1.0 - (k0 - k) / nb), np.where(k > k1, smootherstep(1.0 - (k - k1) / nb), 1.0))
+    heading = yaw_of(Rw[:, 0])
+    rr = arms_onto_object(parents, offsets, x, Rw, R, wrists, T_obj, contacts, w, heading)
+    inside = (k >= k0) & (k <= k1)
+    reach = {role: float(r[inside].max()) for role, r in rr.items()}
+    return matrix_to_rotvec(R), reach

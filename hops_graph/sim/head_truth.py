@@ -41,6 +41,7 @@ from ..core.arm_ik import arms_onto_object
 from ..core.kinematics import forward_kinematics_matrices
 from ..core.skeleton import default_skeleton
 from .motion import LABEL, Channels, smootherstep, synthesize_body
+from .scenarios import MAX_SIM_FRAMES
 from .scene import Box, ObjectSpec
 from .truth import ContactTruth, ObjectTruth, Truth
 
@@ -132,31 +133,8 @@ def _push_window(xy: np.ndarray, rate: float, push_s: float) -> tuple[int, int]:
 
 def build_head_truth(spec: str, seed: int, cfg) -> Truth:
     """The truth of a real head trajectory (``aria:PATH`` or ``tum:PATH``; see the module docstring)."""
-    from .scenarios import MAX_SIM_FRAMES
-
-    kind, path = parse_truth_spec(spec)
-    if not path.exists():
-        raise CaptureError(path, f"no such {'Aria MPS folder or trajectory' if kind == 'aria' else 'TUM trajectory'} "
-                                 f"file (--truth {kind}:PATH)")
-    pts = None
-    if kind == "aria":
-        t_src, T_src, pts = read_aria_trajectory(path)
-        src = path / "closed_loop_trajectory.csv" if path.is_dir() else path
-    else:
-        t_src, T_src = read_tum_trajectory(path)
-        src = path
+    kind, path, src, t_src, T_src, pts = _read_head(spec, float(cfg.rate_hz))
     rate = float(cfg.rate_hz)
-    span = float(t_src[-1] - t_src[0])
-    if len(t_src) < 2 or span < MIN_TRUTH_S + 2.0 / rate:
-        raise CaptureError(src, f"holds {len(t_src)} pose{'s' if len(t_src) != 1 else ''} over {span:.3g} s; "
-                                f"--truth needs a trajectory of at least {MIN_TRUTH_S:g} s (the cart is pushed "
-                                f"for {PUSH_S:g} s, 2 s away from both ends)")
-    if span > MAX_SIM_DURATION_S:
-        raise CaptureError(src, f"spans {span:.6g} s, more than the simulator's limit of {MAX_SIM_DURATION_S:g} s "
-                                "(hops_graph.limits.MAX_SIM_DURATION_S)")
-    if span * rate > MAX_SIM_FRAMES:
-        raise CaptureError(src, f"spans {span:.6g} s, {span * rate:.6g} body frames at scenario.rate_hz "
-                                f"{rate:g} Hz, more than the limit of {MAX_SIM_FRAMES} (hops_graph.sim.scenarios.MAX_SIM_FRAMES)")
     t = np.arange(0.0, t_src[-1] - t_src[0], 1.0 / rate)
     T_head = interpolate_poses(t_src - t_src[0], T_src, t, outside="clip")
     n = len(t)
@@ -169,7 +147,6 @@ def build_head_truth(spec: str, seed: int, cfg) -> Truth:
     head_p = T_head[:, :3, 3]
 
     skel = default_skeleton()
-    ix = {name: i for i, name in enumerate(skel.joint_names)}
     heading = _headings(head_p[:, :2], rate, 0.0)
     fwd = np.column_stack([np.cos(heading), np.sin(heading)])
     carrier = head_p[:, :2] - CARRIER_BEHIND_M * fwd
@@ -182,14 +159,73 @@ def build_head_truth(spec: str, seed: int, cfg) -> Truth:
     T_obj = T_carrier @ rel
     T_obj[:k0] = T_obj[k0]
     T_obj[k1 + 1:] = T_obj[k1]
+    rv, root, x, contacts = _fit_body(skel, kind, carrier, heading, T_head, T_obj, spec_obj.contacts, k0, k1, rate)
 
+    if pts is not None and len(pts):
+        scene = pts + shift
+    else:
+        scene = _plain_room(head_p[:, :2], np.random.default_rng(seed), cfg.scene_point_spacing_m, src)
+    interval = ContactInterval("cart", float(t[k0]), float(t[k1]), "both")
+    obj = ObjectTruth("cart", "drag", spec_obj.model(), T_obj)
+    truth = Truth(name=f"{kind}-{Path(path).stem if Path(path).is_file() else Path(path).name}", t=t,
+                  joint_names=tuple(skel.joint_names), parents=np.asarray(skel.parents).copy(),
+                  offsets=np.asarray(skel.offsets, np.float64).copy(), roles=dict(skel.roles), local_rotvec=rv,
+                  root_translation=root, objects={"cart": obj},
+                  contacts=[ContactTruth(interval, contacts)], scene_points=scene)
+    ih = skel.joint_names.index("head")
+    truth.extra = {"generator": f"head-truth:{kind}", "source": str(path), "seed": int(seed),
+                   "head_shift_m": shift.tolist(), "push_frames": [int(k0), int(k1)],
+                   "head_error_max_m": float(np.abs(x[:, ih] - head_p).max()),
+                   "interactions": [{"object": "cart", "kind": "push", "hands": "both", "frames": [int(k0), int(k1)],
+                                     "start": float(t[k0]), "end": float(t[k1])}]}
+    log.info("head truth from %s (%s): %.1f s, push %.2f-%.2f s", path, kind, t[-1], t[k0], t[k1])
+    return truth
+
+
+def _read_head(spec: str, rate: float):
+    """The recording of ``spec``: ``(kind, path, source file, times (N,) s, poses (N,4,4), scene
+    points (P,3) or None)``. Raises CaptureError for a missing file or a recording that is too
+    short (MIN_TRUTH_S), too long (MAX_SIM_DURATION_S) or too many frames at ``rate`` (MAX_SIM_FRAMES)."""
+    kind, path = parse_truth_spec(spec)
+    if not path.exists():
+        raise CaptureError(path, f"no such {'Aria MPS folder or trajectory' if kind == 'aria' else 'TUM trajectory'} "
+                                 f"file (--truth {kind}:PATH)")
+    pts = None
+    if kind == "aria":
+        t_src, T_src, pts = read_aria_trajectory(path)
+        src = path / "closed_loop_trajectory.csv" if path.is_dir() else path
+    else:
+        t_src, T_src = read_tum_trajectory(path)
+        src = path
+    span = float(t_src[-1] - t_src[0])
+    if len(t_src) < 2 or span < MIN_TRUTH_S + 2.0 / rate:
+        raise CaptureError(src, f"holds {len(t_src)} pose{'s' if len(t_src) != 1 else ''} over {span:.3g} s; "
+                                f"--truth needs a trajectory of at least {MIN_TRUTH_S:g} s (the cart is pushed "
+                                f"for {PUSH_S:g} s, 2 s away from both ends)")
+    if span > MAX_SIM_DURATION_S:
+        raise CaptureError(src, f"spans {span:.6g} s, more than the simulator's limit of {MAX_SIM_DURATION_S:g} s "
+                                "(hops_graph.limits.MAX_SIM_DURATION_S)")
+    if span * rate > MAX_SIM_FRAMES:
+        raise CaptureError(src, f"spans {span:.6g} s, {span * rate:.6g} body frames at scenario.rate_hz "
+                                f"{rate:g} Hz, more than the limit of {MAX_SIM_FRAMES} (hops_graph.sim.scenarios.MAX_SIM_FRAMES)")
+    return kind, path, src, t_src, T_src, pts
+
+
+def _fit_body(skel, kind: str, carrier, heading, T_head, T_obj, contacts_obj: dict, k0: int, k1: int, rate: float):
+    """A body walking on ``carrier`` (N,2) facing ``heading`` (N,), its head joint exactly on the
+    recorded head (for TUM with the recorded orientation, split between neck and head), both hands
+    on the cart's contact points over the push k0..k1 (blending over BLEND_S): rotation vectors
+    (N,J,3), root (N,3), joint positions (N,J,3) and the contact points (object frame)."""
+    ix = {name: i for i, name in enumerate(skel.joint_names)}
+    head_p = T_head[:, :3, 3]
+    n = len(carrier)
     ch = Channels.new(carrier, heading, LABEL["walk"])
     nb = int(round(BLEND_S * rate))
     k = np.arange(n)
     w = np.where(k < k0, smootherstep(np.clip(1.0 - (k0 - k) / nb, 0, 1)),
                  np.where(k > k1, smootherstep(np.clip(1.0 - (k - k1) / nb, 0, 1)), 1.0))
     for j, role in enumerate(("left_hand", "right_hand")):
-        p_obj = spec_obj.contacts[role]
+        p_obj = contacts_obj[role]
         ch.hand_target[:, j] = T_obj[:, :3, :3] @ p_obj + T_obj[:, :3, 3]
         ch.hand_w[:, j] = w
     motion = synthesize_body(skel, ch, rate)
@@ -208,29 +244,11 @@ def build_head_truth(spec: str, seed: int, cfg) -> Truth:
     x, Rw = forward_kinematics_matrices(skel.parents, skel.offsets, R, root)
     # the arms onto the handle again (the shift moved the shoulders)
     wrists = {role: ix[skel.roles[role]] for role in ("left_hand", "right_hand")}
-    arms_onto_object(skel.parents, skel.offsets, x, Rw, R, wrists, T_obj, spec_obj.contacts, w, heading)
-    contacts = {role: spec_obj.contacts[role].copy() for role in wrists}
+    arms_onto_object(skel.parents, skel.offsets, x, Rw, R, wrists, T_obj, contacts_obj, w, heading)
+    contacts = {role: contacts_obj[role].copy() for role in wrists}
     rv = matrix_to_rotvec(R)
     x, _ = forward_kinematics_matrices(skel.parents, skel.offsets, R, root)
-
-    if pts is not None and len(pts):
-        scene = pts + shift
-    else:
-        scene = _plain_room(head_p[:, :2], np.random.default_rng(seed), cfg.scene_point_spacing_m, src)
-    interval = ContactInterval("cart", float(t[k0]), float(t[k1]), "both")
-    obj = ObjectTruth("cart", "drag", spec_obj.model(), T_obj)
-    truth = Truth(name=f"{kind}-{Path(path).stem if Path(path).is_file() else Path(path).name}", t=t,
-                  joint_names=tuple(skel.joint_names), parents=np.asarray(skel.parents).copy(),
-                  offsets=np.asarray(skel.offsets, np.float64).copy(), roles=dict(skel.roles), local_rotvec=rv,
-                  root_translation=root, objects={"cart": obj},
-                  contacts=[ContactTruth(interval, contacts)], scene_points=scene)
-    truth.extra = {"generator": f"head-truth:{kind}", "source": str(path), "seed": int(seed),
-                   "head_shift_m": shift.tolist(), "push_frames": [int(k0), int(k1)],
-                   "head_error_max_m": float(np.abs(x[:, ix["head"]] - head_p).max()),
-                   "interactions": [{"object": "cart", "kind": "push", "hands": "both", "frames": [int(k0), int(k1)],
-                                     "start": float(t[k0]), "end": float(t[k1])}]}
-    log.info("head truth from %s (%s): %.1f s, push %.2f-%.2f s", path, kind, t[-1], t[k0], t[k1])
-    return truth
+    return rv, root, x, contacts
 
 
 def _plain_room(xy: np.ndarray, rng: np.random.Generator, spacing: float, file: Path | str = "") -> np.ndarray:

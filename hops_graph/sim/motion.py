@@ -11,8 +11,8 @@ interactions are concatenated, then :func:`synthesize_body` turns them into join
   lateral sway and pelvic rotation with thorax counter-rotation; the phase runs backwards when the
   body walks backwards and keeps stepping when it turns in place;
 - gaze: the neck and head turn to look at a point (or ahead, a little down), low-pass filtered;
-- arms: :func:`two_bone_ik`, an analytic shoulder-elbow-wrist IK with an elbow pole behind, out
-  and below the shoulder, drives each wrist to a blend of its free swing target and its contact
+- arms: :func:`~hops_graph.core.arm_ik.two_bone_ik`, an analytic shoulder-elbow-wrist IK with
+  an elbow pole behind, out and below the shoulder, drives each wrist to a blend of its free swing target and its contact
   target, so that forward kinematics puts a holding wrist exactly on its contact point.
 
 Everything is vectorized over frames.
@@ -26,7 +26,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.interpolate import CubicSpline
 
-from ..core.arm_ik import ArmChain, arm_chain, correct_arm_ik, two_bone_ik  # noqa: F401 (public names kept importable here)
+from ..core.arm_ik import arm_chain, two_bone_ik
 from ..core.geometry import matrix_to_rotvec, rot_z, rotvec_to_matrix
 from ..core.kinematics import forward_kinematics_matrices
 from ..core.skeleton import Skeleton
