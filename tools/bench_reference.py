@@ -43,7 +43,7 @@ def main() -> int:
             try:
                 res = solve(cap, solver, resolve_solver_config(solver, None, args.set))
                 row = {"scenario": name, "seed": args.seed, "solver": solver, "status": "ok",
-                       **{k: res.metrics["overall"].get(k) for k in MEASURES},
+                       **{k: res.metrics.measure(k) for k in MEASURES},
                        "runtime_s": time.perf_counter() - t0, "frames": cap.body.n_frames}
             except Exception as e:  # recorded, and the table goes on
                 row = {"scenario": name, "seed": args.seed, "solver": solver, "status": f"failed: {e}",

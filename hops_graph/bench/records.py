@@ -21,7 +21,7 @@ class RunRecord:
     """One solver on one capture.
 
     ``status`` is ``"ok"`` or ``"failed"`` (then ``message`` says why, ``measures`` is empty);
-    ``measures`` maps a measure name (every key of ``metrics["overall"]``, then
+    ``measures`` maps a measure name (every key of ``Metrics.overall``, then
     ``objects.<name>.e_obj_cm`` / ``.contact_gap_cm``, then ``runtime_s``, ``frames``, ``fps``) to
     a finite number or None, ``reasons`` says why for each None; ``runtime_s`` is the solver's
     wall time (s), ``fps`` body frames per second of it; ``result_dir`` the written result folder.
