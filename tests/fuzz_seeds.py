@@ -45,6 +45,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+import builders as B
+
 try:  # the worker process needs no hypothesis
     from hypothesis import strategies as st
 except ImportError:  # pragma: no cover
@@ -185,44 +187,17 @@ def _tum_seed() -> Files:
     return {"traj.txt": ("\n".join(lines) + "\n").encode()}
 
 
-BVH_SEED = """HIERARCHY
-ROOT Hips
-{
-\tOFFSET 0.0 0.0 0.0
-\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
-\tJOINT Spine
-\t{
-\t\tOFFSET 0.0 30.0 0.0
-\t\tCHANNELS 3 Zrotation Xrotation Yrotation
-\t\tJOINT Head
-\t\t{
-\t\t\tOFFSET 0.0 40.0 0.0
-\t\t\tCHANNELS 3 Zrotation Xrotation Yrotation
-\t\t\tEnd Site
-\t\t\t{
-\t\t\t\tOFFSET 0.0 20.0 0.0
-\t\t\t}
-\t\t}
-\t\tJOINT LeftHand
-\t\t{
-\t\t\tOFFSET 55.0 25.0 0.0
-\t\t\tCHANNELS 3 Zrotation Xrotation Yrotation
-\t\t}
-\t\tJOINT RightHand
-\t\t{
-\t\t\tOFFSET -55.0 25.0 0.0
-\t\t\tCHANNELS 3 Zrotation Xrotation Yrotation
-\t\t}
-\t}
-}
-MOTION
-Frames: 4
-Frame Time: 0.033333
-0.0 92.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0
-1.0 92.0 0.0 5.0 0.0 0.0 0.0 0.0 0.0 2.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0
-2.0 92.0 0.0 10.0 0.0 0.0 0.0 0.0 0.0 4.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0
-3.0 92.0 0.0 15.0 0.0 0.0 0.0 0.0 0.0 6.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0
-"""
+BVH_SEED = B.bvh_text(
+    B.joint("Hips", "0.0 0.0 0.0",
+            B.joint("Spine", "0.0 30.0 0.0",
+                    B.joint("Head", "0.0 40.0 0.0", end="0.0 20.0 0.0"),
+                    B.joint("LeftHand", "55.0 25.0 0.0"),
+                    B.joint("RightHand", "-55.0 25.0 0.0")),
+            channels=B.ROOT_ZXY),
+    0.033333, ["0.0 92.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0",
+               "1.0 92.0 0.0 5.0 0.0 0.0 0.0 0.0 0.0 2.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0",
+               "2.0 92.0 0.0 10.0 0.0 0.0 0.0 0.0 0.0 4.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0",
+               "3.0 92.0 0.0 15.0 0.0 0.0 0.0 0.0 0.0 6.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0"], indent="\t")
 
 
 def _bvh_seed() -> Files:

@@ -10,40 +10,21 @@ import csv
 import json
 import math
 import shutil
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
-from hops_graph import solvers
+from builders import FAIL_MESSAGE, FAILING, failing_solver_registered
 from hops_graph.bench.report import COLUMNS
 from hops_graph.bench.runner import run_bench
 from hops_graph.bench.suite import SPEC_FILE, CaptureSpec, ensure_capture, suite, suite_with_skips
-from hops_graph.errors import ConfigError, SolverError
-
-FAILING = "bench-test-failing"
-FAIL_MESSAGE = "this solver always fails (test)"
-
-
-@dataclass(frozen=True)
-class _NoConfig:
-    """The failing solver has no settings."""
-
-
-def _always_fail(capture, config):
-    raise SolverError(FAIL_MESSAGE)
-
-
-FAILING_SOLVER = solvers.Solver(FAILING, _NoConfig, _always_fail, "raises on every capture (test)")
+from hops_graph.errors import ConfigError
 
 
 @pytest.fixture(scope="module")
 def failing_registered():
-    saved = dict(solvers._REGISTRY)
-    solvers.register(FAILING, __name__, "FAILING_SOLVER")
-    yield FAILING
-    solvers._REGISTRY.clear()
-    solvers._REGISTRY.update(saved)
+    with failing_solver_registered() as name:
+        yield name
 
 
 @pytest.fixture(scope="module")

@@ -121,10 +121,22 @@ def test_scaling_small(tmp_path):
         assert [int(r["frames"]) for r in csv.DictReader(f)] == [600, 1200]
 
 
-def test_notebook_executes_on_fake_bench(tmp_path, monkeypatch):
+def _run_notebook(bench: Path, tmp_path: Path, monkeypatch, timeout: int):
+    """Execute the notebook on the bench folder ``bench``; assert no cell failed; return the
+    notebook, its code cells' outputs and their HTML joined."""
     import nbformat
     from nbclient import NotebookClient
 
+    monkeypatch.setenv("HOPS_BENCH_DIR", str(bench))
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    NotebookClient(nb, timeout=timeout, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}).execute()
+    outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
+    assert not [o for o in outputs if o.get("output_type") == "error"]
+    return nb, outputs, "".join(o.get("data", {}).get("text/html", "") for o in outputs)
+
+
+def test_notebook_executes_on_fake_bench(tmp_path, monkeypatch):
     bench = tmp_path / "bench"
     bench.mkdir()
     with open(bench / "results.csv", "w", newline="") as f:
@@ -148,13 +160,7 @@ def test_notebook_executes_on_fake_bench(tmp_path, monkeypatch):
     fig.savefig(bench / "results" / "open-door-0" / "hops" / "plot.png")
     plt.close(fig)
 
-    monkeypatch.setenv("HOPS_BENCH_DIR", str(bench))
-    monkeypatch.setenv("MPLBACKEND", "Agg")
-    nb = nbformat.read(NOTEBOOK, as_version=4)
-    NotebookClient(nb, timeout=120, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}).execute()
-    outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
-    assert not [o for o in outputs if o.get("output_type") == "error"]
-    html = "".join(o.get("data", {}).get("text/html", "") for o in outputs)
+    nb, outputs, html = _run_notebook(bench, tmp_path, monkeypatch, timeout=120)
     assert "<td>hps</td><td>2</td><td>0</td>" in html        # a "null" row is not a failure
     assert "<td>hops</td><td>3</td><td>1</td>" in html       # captures, failed
     assert "objects.door" not in html
@@ -172,22 +178,13 @@ def test_notebook_executes_on_fake_bench(tmp_path, monkeypatch):
 @pytest.mark.slow
 def test_notebook_executes_on_the_quick_suite(tmp_path, monkeypatch):
     """The issue's check: the notebook runs on a real `hops-graph bench --suite quick` output."""
-    import nbformat
-    from nbclient import NotebookClient
-
     from hops_graph.bench.outputs import plot_bench
     from hops_graph.bench.runner import run_bench
 
     res = run_bench("quick", tmp_path / "bench")
     assert not res.failures(), [r.message for r in res.failures()]
     plot_bench(res)
-    monkeypatch.setenv("HOPS_BENCH_DIR", str(tmp_path / "bench"))
-    monkeypatch.setenv("MPLBACKEND", "Agg")
-    nb = nbformat.read(NOTEBOOK, as_version=4)
-    NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}).execute()
-    outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
-    assert not [o for o in outputs if o.get("output_type") == "error"]
-    html = "".join(o.get("data", {}).get("text/html", "") for o in outputs)
+    _, outputs, html = _run_notebook(tmp_path / "bench", tmp_path, monkeypatch, timeout=300)
     for solver in ("hps", "hps-vol", "hops"):
         assert f"<td>{solver}</td><td>3</td><td>0</td>" in html
     assert sum("image/png" in o.get("data", {}) for o in outputs) >= 2

@@ -10,42 +10,24 @@ import json
 import logging
 import os
 import shutil
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
+from builders import FAIL_MESSAGE, FAILING, failing_solver_registered
 from hops_graph import solvers
 from hops_graph.bench.manifest import BENCH_ENTRIES, FORMAT, MANIFEST, is_bench_folder, write_manifest
 from hops_graph.bench.routing import has_key, route_sets
 from hops_graph.bench.runner import RunRecord, run_bench
 from hops_graph.bench.suite import SPEC_FILE, ensure_capture, suite
-from hops_graph.errors import ConfigError, HopsError, SolverError
+from hops_graph.errors import ConfigError, HopsError
 from hops_graph.outputs import OutputError
-
-FAILING = "bench-safety-failing"
-FAIL_MESSAGE = "this solver always fails (safety test)"
-
-
-@dataclass(frozen=True)
-class _NoConfig:
-    """No settings."""
-
-
-def _always_fail(capture, config):
-    raise SolverError(FAIL_MESSAGE)
-
-
-FAILING_SOLVER = solvers.Solver(FAILING, _NoConfig, _always_fail, "raises on every capture (test)")
 
 
 @pytest.fixture(scope="module", autouse=True)
 def failing_registered():
-    saved = dict(solvers._REGISTRY)
-    solvers.register(FAILING, __name__, "FAILING_SOLVER")
-    yield FAILING
-    solvers._REGISTRY.clear()
-    solvers._REGISTRY.update(saved)
+    with failing_solver_registered() as name:
+        yield name
 
 
 @pytest.fixture(scope="module")

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import builders as B
 from hops_graph.io.bvh import BvhMotion, choose_scale, find_roles, read_bvh
 from hops_graph.errors import CaptureError, ConfigError
 from hops_graph.core.geometry import rotvec_to_matrix
@@ -136,33 +137,15 @@ def test_real_clip_reads():
 
 # ----------------------------------------------------------------------------- synthetic files
 # Root with 6 channels in an unusual order (rotation sequence Y, X, Z intrinsic), a joint with
-# XYZ and a joint with ZYX. z is up in this file (read with up="z").
-CHAIN = """HIERARCHY
-ROOT hips
-{
-\tOFFSET 1 0 0
-\tCHANNELS 6 Yrotation Xposition Zposition Xrotation Yposition Zrotation
-\tJOINT a
-\t{
-\t\tOFFSET 0 0 1
-\t\tCHANNELS 3 Xrotation Yrotation Zrotation
-\t\tJOINT b
-\t\t{
-\t\t\tOFFSET 0 0 1
-\t\t\tCHANNELS 3 Zrotation Yrotation Xrotation
-\t\t\tEnd Site
-\t\t\t{
-\t\t\t\tOFFSET 0 0 0.5
-\t\t\t}
-\t\t}
-\t}
-}
-MOTION
-Frames: 2
-Frame Time: 0.04
-90 2 3 0 4 0   90 90 0   90 0 0
-0 0 0 0 0 0   0 0 0   0 0 0
-"""
+# XYZ and a joint with ZYX. z is up in this file (read with up="z"). Tab-indented; the tests
+# below damage it line by line.
+CHAIN = B.bvh_text(
+    B.joint("hips", "1 0 0",
+            B.joint("a", "0 0 1",
+                    B.joint("b", "0 0 1", channels="Zrotation Yrotation Xrotation", end="0 0 0.5"),
+                    channels="Xrotation Yrotation Zrotation"),
+            channels="Yrotation Xposition Zposition Xrotation Yposition Zrotation"),
+    0.04, ["90 2 3 0 4 0   90 90 0   90 0 0", "0 0 0 0 0 0   0 0 0   0 0 0"], indent="\t")
 RY90 = np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]])
 
 
@@ -211,32 +194,12 @@ def test_channel_order_is_intrinsic_not_extrinsic(tmp_path):
 
 
 # y-up file: root yawed 90 deg about the file's y; "up" child above the root, "nose" in front.
-YUP = """HIERARCHY
-ROOT root
-{
-  OFFSET 0 0 0
-  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation
-  JOINT up
-  {
-    OFFSET 0 1 0
-    CHANNELS 3 Zrotation Yrotation Xrotation
-    End Site
-    {
-      OFFSET 0 0.2 0
-    }
-  }
-  JOINT nose
-  {
-    OFFSET 0 0 1
-    CHANNELS 3 Zrotation Yrotation Xrotation
-  }
-}
-MOTION
-Frames: 2
-Frame Time: 0.5
-1 2 3 0 90 0 0 0 0 0 0 0
-1 2 3 0 0 0 0 0 0 0 0 0
-"""
+YUP = B.bvh_text(
+    B.joint("root", "0 0 0",
+            B.joint("up", "0 1 0", channels="Zrotation Yrotation Xrotation", end="0 0.2 0"),
+            B.joint("nose", "0 0 1", channels="Zrotation Yrotation Xrotation"),
+            channels="Xposition Yposition Zposition Zrotation Yrotation Xrotation"),
+    0.5, ["1 2 3 0 90 0 0 0 0 0 0 0", "1 2 3 0 0 0 0 0 0 0 0 0"])
 
 
 def test_y_up_converts_to_z_up(tmp_path):

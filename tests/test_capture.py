@@ -6,7 +6,6 @@ first bad frame.
 """
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 from dataclasses import replace
@@ -17,6 +16,8 @@ import pytest
 
 from hops_graph.outputs import OutputError
 
+import builders as B
+from builders import load_npz, rewrite_npz
 from conftest import (BODY_FRAMES, CAMERA_NAN_FRAMES, GT_POINT_FRAMES, OBJECT_NAME,
                       make_tiny_capture, make_tiny_gt_points)
 from hops_graph.core.capture import (CONFIDENCE_GATE, Hinge, ObjectModel, read_capture, write_capture)
@@ -26,26 +27,8 @@ BOX = f"objects/{OBJECT_NAME}"
 
 
 # ----------------------------------------------------------------------------- helpers
-def load_npz(path: Path) -> dict[str, np.ndarray]:
-    with np.load(path, allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
-
-
-def rewrite_npz(path: Path, **changes) -> None:
-    """Rewrite one .npz with some keys replaced (a value of None deletes the key)."""
-    d = load_npz(path)
-    for k, v in changes.items():
-        if v is None:
-            d.pop(k)
-        else:
-            d[k] = v
-    np.savez(path, **d)
-
-
 def edit_json(path: Path, fn) -> None:
-    d = json.loads(path.read_text())
-    fn(d)
-    path.write_text(json.dumps(d, indent=2))
+    B.edit_json(path, fn, indent=2)
 
 
 def expect_fault(folder: Path, file: str, key: str | None = None, frame: int | None = None,

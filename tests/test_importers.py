@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+import builders as B
 from hops_graph.core.capture import read_capture
 from hops_graph.errors import CaptureError, ConfigError, HopsError
 from hops_graph.io import importers as imp
@@ -26,38 +27,11 @@ ARIA = REAL / "aria_mps_sample"
 TUM_FILE = REAL / "tum_fr2_desk" / "fr2_desk_groundtruth.txt"
 CMU_BVH = REAL / "cmu_mocap" / "35_01.bvh"
 
-BVH_TEXT = """HIERARCHY
-ROOT Hips
-{
-  OFFSET 0 0 0
-  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
-  JOINT Head
-  {
-    OFFSET 0 70 0
-    CHANNELS 3 Zrotation Xrotation Yrotation
-    End Site
-    {
-      OFFSET 0 20 0
-    }
-  }
-  JOINT LeftHand
-  {
-    OFFSET 60 50 0
-    CHANNELS 3 Zrotation Xrotation Yrotation
-  }
-  JOINT RightHand
-  {
-    OFFSET -60 50 0
-    CHANNELS 3 Zrotation Xrotation Yrotation
-  }
-}
-MOTION
-Frames: 3
-Frame Time: 0.05
-0 95 0 0 0 0 0 0 0 0 0 0 0 0 0
-1 95 0 10 0 0 0 0 0 0 0 0 0 0 0
-2 95 0 20 0 0 0 0 0 0 0 0 0 0 0
-"""
+#: The four-joint skeleton (the Head with an End Site), 3 frames at 20 Hz (the root
+#: moves 1 cm along x and turns 10 deg about z a frame).
+BVH_TEXT = B.bvh_text(B.hands_skeleton(head_end="0 20 0"), 0.05, ["0 95 0 0 0 0 0 0 0 0 0 0 0 0 0",
+                                                                  "1 95 0 10 0 0 0 0 0 0 0 0 0 0 0",
+                                                                  "2 95 0 20 0 0 0 0 0 0 0 0 0 0 0"])
 
 
 def _smpl(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:

@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
+import builders as B
 from hops_graph import config as cfgmod
 from hops_graph.io.bvh import read_bvh
 from hops_graph.core.capture import read_capture
@@ -34,70 +34,8 @@ from hops_graph.io.safe_pickle import load_pickle
 #: Address space allowed to the child that opens the bombs, bytes.
 CHILD_AS_BYTES = int(1.5 * 1024**3)
 
-BVH_TEXT = """HIERARCHY
-ROOT Hips
-{
-  OFFSET 0 0 0
-  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
-  JOINT Head
-  {
-    OFFSET 0 70 0
-    CHANNELS 3 Zrotation Xrotation Yrotation
-  }
-  JOINT LeftHand
-  {
-    OFFSET 60 50 0
-    CHANNELS 3 Zrotation Xrotation Yrotation
-  }
-  JOINT RightHand
-  {
-    OFFSET -60 50 0
-    CHANNELS 3 Zrotation Xrotation Yrotation
-  }
-}
-MOTION
-"""
 
-
-# ----------------------------------------------------------------------------- fixtures
-def _bvh(path: Path, n: int = 60, dt: float = 0.05) -> Path:
-    frames = [f"{0.01 * i:.3f} 95 0 {i % 30} 0 0 0 0 0 0 0 0 0 0 0" for i in range(n)]
-    path.write_text(BVH_TEXT + f"Frames: {n}\nFrame Time: {dt}\n" + "\n".join(frames) + "\n")
-    return path
-
-
-def _aria_csv(path: Path, n: int = 3000, t0_us: int = 149_202_610, rate_hz: float = 1000.0) -> Path:
-    rows = ["graph_uid,tracking_timestamp_us,utc_timestamp_ns,tx_world_device,ty_world_device,"
-            "tz_world_device,qx_world_device,qy_world_device,qz_world_device,qw_world_device,quality_score"]
-    for i in range(n):
-        q = Rotation.from_rotvec([0, 0, 0.001 * i]).as_quat()
-        rows.append(f"g,{int(t0_us + i * 1e6 / rate_hz)},0,{0.001 * i:.6f},0.5,1.6,"
-                    + ",".join(f"{x:.9f}" for x in q) + ",0.5")
-    path.write_text("\n".join(rows) + "\n")
-    return path
-
-
-def _tum(path: Path, n: int = 31, t0: float = 1311868163.8697, dt: float = 0.1) -> Path:
-    lines = [f"{t0 + dt * i:.4f} {0.1 * i:.4f} 1.0 1.5 0 0 0 1" for i in range(n)]
-    path.write_text("\n".join(lines) + "\n")
-    return path
-
-
-def _hps_pickle(path: Path, n: int = 30) -> Path:
-    rng = np.random.default_rng(0)
-    with open(path, "wb") as f:
-        pickle.dump({"poses": rng.normal(0, 0.3, (n, 72)), "transes": rng.normal(0, 0.5, (n, 3))}, f)
-    return path
-
-
-def _amass(path: Path, n: int = 20, **over) -> Path:
-    rng = np.random.default_rng(1)
-    d = {"poses": rng.normal(0, 0.3, (n, 72)), "trans": rng.normal(0, 0.5, (n, 3)), "mocap_framerate": 60.0}
-    d.update(over)
-    np.savez(path, **d)
-    return path
-
-
+# ----------------------------------------------------------------------------- helpers
 def _cli(capsys, *argv: str) -> tuple[int, str]:
     rc = main(list(argv))
     err = capsys.readouterr().err
@@ -133,7 +71,7 @@ CHILD = textwrap.dedent("""
 
 def _bomb_files(d: Path) -> dict[str, list[str]]:
     """The bombs, each as the argv of an import that opens it."""
-    body = _bvh(d / "body.bvh")
+    body = B.bvh(d / "body.bvh")
     # 1. a 2 KB pickle of a list nested 25 deep and 10 wide through the memo: 10^25 numbers
     nested = [0.0] * 10
     for _ in range(24):
@@ -242,23 +180,23 @@ def test_pickle_structure_checks_in_process(tmp_path):
 def test_import_rates_are_checked_before_allocating(tmp_path, capsys):
     mps = tmp_path / "mps"
     mps.mkdir()
-    _aria_csv(mps / "closed_loop_trajectory.csv", n=50)
-    body = _bvh(tmp_path / "body.bvh")
+    B.aria_csv(mps / "closed_loop_trajectory.csv", n=50)
+    body = B.bvh(tmp_path / "body.bvh")
     rc, err = _cli(capsys, "import", "aria", str(mps), "--body", str(body), "--camera-rate-hz", "1e12",
                    "--out", str(tmp_path / "cap"))
     _one_error_line(rc, err, "--camera-rate-hz: rate 1e+12 Hz is outside 1 to 10000 Hz")
-    pk = _hps_pickle(tmp_path / "m.pkl")
+    pk = B.hps_pickle(tmp_path / "m.pkl")
     rc, err = _cli(capsys, "import", "hps", str(pk), "--rate-hz", "0", "--out", str(tmp_path / "cap"))
     _one_error_line(rc, err, "--rate-hz: rate 0 Hz is outside 1 to 10000 Hz")
     with pytest.raises(ConfigError, match="--camera-rate-hz: rate must be a number in Hz"):
         imp.import_capture("hps", [pk], tmp_path / "cap", camera_rate_hz="fast")
     # a file's own rate and duration
     with pytest.raises(CaptureError, match=r"a\.npz: key 'mocap_framerate': frame rate 1e\+06 Hz is outside"):
-        imp.read_amass(_amass(tmp_path / "a.npz", mocap_framerate=1e6))
+        imp.read_amass(B.amass(tmp_path / "a.npz", mocap_framerate=1e6))
     with pytest.raises(CaptureError, match=r"100000 frames at 1 Hz last 100000 s, more than the limit of 86400 s"):
         imp._frame_times(tmp_path / "b.npz", 100_000, 1.0)
     p = tmp_path / "long.bvh"
-    p.write_text(BVH_TEXT + "Frames: 20000000\nFrame Time: 0.01\n0 0 0 0 0 0 0 0 0 0 0 0 0 0 0\n")
+    p.write_text(B.HANDS_BVH_HEAD + "Frames: 20000000\nFrame Time: 0.01\n0 0 0 0 0 0 0 0 0 0 0 0 0 0 0\n")
     with pytest.raises(CaptureError, match=r"long\.bvh: line \d+: Frames: 20000000 is more than the limit"):
         read_bvh(p)
     # subsampling a long trajectory at a high rate is refused by its frame count
@@ -271,7 +209,7 @@ def test_simulate_limits(tmp_path, capsys):
     _one_error_line(rc, err, "config key 'scenario.long_walk_duration_s' must lie in [30, 3600] s")
     rc, err = _cli(capsys, "simulate", "--seed", "-1", "--out", str(tmp_path / "s"))
     _one_error_line(rc, err, "--seed: expected an integer from 0 to 4294967295, got -1")
-    tum = _tum(tmp_path / "walk.txt", n=100)
+    tum = B.tum(tmp_path / "walk.txt", n=100)
     rc, err = _cli(capsys, "simulate", "--truth", f"tum:{tum}", "--scenario", "open-door", "--out", str(tmp_path / "s"))
     _one_error_line(rc, err, "--truth", "cart-pushing")
     assert not (tmp_path / "s").exists()
@@ -307,7 +245,7 @@ def test_deeply_nested_json_is_one_error(tmp_path, capsys):
     deep = "[" * 200_000 + "]" * 200_000
     cam = tmp_path / "cam.json"
     cam.write_text('{"0": ' + deep + "}")
-    pk = _hps_pickle(tmp_path / "m.pkl")
+    pk = B.hps_pickle(tmp_path / "m.pkl")
     rc, err = _cli(capsys, "import", "hps", str(pk), str(cam), "--out", str(tmp_path / "cap"))
     _one_error_line(rc, err, "cam.json: is nested deeper than 32 levels")
     for reader in (imp.read_ireplica_object, imp.read_ireplica_motion, imp.read_hps_camera):
@@ -324,13 +262,7 @@ def test_deeply_nested_json_is_one_error(tmp_path, capsys):
 
 
 def test_bvh_nesting_and_joint_limits(tmp_path, capsys):
-    n = 5000
-    lines = ["HIERARCHY", "ROOT J0", "{", "OFFSET 0 0 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
-    for i in range(1, n):
-        lines += [f"JOINT J{i}", "{", "OFFSET 0 1 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
-    lines += ["}"] * n + ["MOTION", "Frames: 1", "Frame Time: 0.1", " ".join(["0"] * 3 * n)]
-    p = tmp_path / "deep.bvh"
-    p.write_text("\n".join(lines) + "\n")
+    p = B.deep_bvh(tmp_path / "deep.bvh", 5000)
     rc, err = _cli(capsys, "import", "bvh", str(p), "--out", str(tmp_path / "cap"))
     _one_error_line(rc, err, "deep.bvh: line ", "joints nested deeper than 128 levels")
     lines = ["HIERARCHY", "ROOT J0", "{", "OFFSET 0 0 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
@@ -369,7 +301,7 @@ def test_random_bytes_as_aria_csvs(tmp_path, capsys):
     mps = tmp_path / "mps"
     mps.mkdir()
     (mps / "closed_loop_trajectory.csv").write_bytes(rng.bytes(4000))
-    body = _bvh(tmp_path / "body.bvh")
+    body = B.bvh(tmp_path / "body.bvh")
     rc, err = _cli(capsys, "import", "aria", str(mps), "--body", str(body), "--out", str(tmp_path / "cap"))
     _one_error_line(rc, err, "closed_loop_trajectory.csv: is not UTF-8 text, so not an Aria trajectory CSV")
     (mps / "closed_loop_trajectory.csv").unlink()
@@ -392,8 +324,8 @@ def test_random_bytes_as_aria_csvs(tmp_path, capsys):
     ("speed=3", "import kind 'tum' takes no option --opt speed; its options: --name, --body,"),
 ])
 def test_import_options_are_checked(tmp_path, capsys, opt, words):
-    tum = _tum(tmp_path / "t.txt")
-    body = _bvh(tmp_path / "body.bvh")
+    tum = B.tum(tmp_path / "t.txt")
+    body = B.bvh(tmp_path / "body.bvh")
     rc, err = _cli(capsys, "import", "tum", str(tum), "--body", str(body), "--opt", opt, "--out", str(tmp_path / "cap"))
     _one_error_line(rc, err, words)
     assert not (tmp_path / "cap").exists()
@@ -415,13 +347,13 @@ def test_absurd_smpl_values_name_the_key_and_frame(tmp_path):
     poses = np.zeros((10, 72))
     poses[4, 5] = 1e300
     with pytest.raises(CaptureError, match=r"a\.npz: key 'poses': frame 4: holds an axis-angle component of 1e\+300 rad"):
-        imp.read_amass(_amass(tmp_path / "a.npz", n=10, poses=poses))
+        imp.read_amass(B.amass(tmp_path / "a.npz", n=10, poses=poses))
     trans = np.zeros((10, 3))
     trans[7, 2] = 1e30
     with pytest.raises(CaptureError, match=r"key 'trans': frame 7: holds a translation of 1e\+30 m"):
-        imp.read_amass(_amass(tmp_path / "a.npz", n=10, poses=np.zeros((10, 72)), trans=trans))
+        imp.read_amass(B.amass(tmp_path / "a.npz", n=10, poses=np.zeros((10, 72)), trans=trans))
     with pytest.raises(CaptureError, match="key 'poses': must be a real numeric array, got a complex array"):
-        imp.read_amass(_amass(tmp_path / "a.npz", n=10, poses=np.zeros((10, 72), complex)))
+        imp.read_amass(B.amass(tmp_path / "a.npz", n=10, poses=np.zeros((10, 72), complex)))
     with zipfile.ZipFile(tmp_path / "raw.npz", "w") as z:  # a member stored as raw bytes
         z.writestr("poses", b"\0" * 64)
         z.writestr("trans.npy", _npy(np.zeros((1, 3))))
@@ -439,7 +371,7 @@ def test_absurd_smpl_values_name_the_key_and_frame(tmp_path):
 
 # ----------------------------------------------------------------------------- messages
 def test_messages_speak_the_cli(tmp_path):
-    tum = _tum(tmp_path / "t.txt")
+    tum = B.tum(tmp_path / "t.txt")
     with pytest.raises(CaptureError) as e:
         imp.import_capture("tum", [tum], tmp_path / "cap")
     assert "a TUM trajectory holds no body motion: give the IMU motion with --body FILE" in str(e.value)
@@ -465,8 +397,8 @@ def test_messages_speak_the_cli(tmp_path):
 def test_aria_and_tum_clocks_are_aligned(tmp_path):
     mps = tmp_path / "mps"
     mps.mkdir()
-    _aria_csv(mps / "closed_loop_trajectory.csv", n=3000)  # 3 s from 149.2 s
-    body = _bvh(tmp_path / "body.bvh", n=60)                 # 3 s from 0 s
+    B.aria_csv(mps / "closed_loop_trajectory.csv", n=3000)  # 3 s from 149.2 s
+    body = B.bvh(tmp_path / "body.bvh", n=60)                 # 3 s from 0 s
     rep = imp.import_capture("aria", [mps], tmp_path / "aria", body=body, scale=0.01)
     cap = read_capture(rep.path)
     assert cap.camera.t[0] == pytest.approx(cap.body.t[0])
@@ -478,13 +410,13 @@ def test_aria_and_tum_clocks_are_aligned(tmp_path):
     assert read_capture(raw.path).camera.t[0] == pytest.approx(149.20261)
     assert "raw times kept" in raw.streams["clocks"] and any("do not overlap" in w for w in raw.warnings)
     # TUM: UNIX times, and a camera twice as long as the body: aligned, and a warning
-    tum = _tum(tmp_path / "t.txt", n=61)
+    tum = B.tum(tmp_path / "t.txt", n=61)
     rep = imp.import_capture("tum", [tum], tmp_path / "tum", body=body, scale=0.01)
     cap = read_capture(rep.path)
     assert cap.camera.t[0] == 0.0 and rep.camera_clock_shift_s == pytest.approx(-1311868163.8697)
     assert any("differ" in w or "difference" in w for w in rep.warnings)
     # HPS: one clock, nothing shifted
-    pk = _hps_pickle(tmp_path / "m.pkl")
+    pk = B.hps_pickle(tmp_path / "m.pkl")
     cam = tmp_path / "cam.json"
     cam.write_text(json.dumps({str(i): {"position": [0, 0, 1.6], "quaternion": [1, 0, 0, 0]} for i in range(30)}))
     rep = imp.import_capture("hps", [pk, cam], tmp_path / "hps")
@@ -519,15 +451,15 @@ def test_readers_raise_only_hops_errors(tmp_path):
     cam = mps / "cam.json"
     cam.write_text(json.dumps({"0": {"position": [0, 0, 1], "quaternion": [1, 0, 0, 0]}, "1": None}))
     files = {
-        "t.txt": (_tum(mps / "t.txt", n=5), imp.read_tum),
-        "closed_loop_trajectory.csv": (_aria_csv(mps / "closed_loop_trajectory.csv", n=20), imp.read_aria_trajectory),
+        "t.txt": (B.tum(mps / "t.txt", n=5), imp.read_tum),
+        "closed_loop_trajectory.csv": (B.aria_csv(mps / "closed_loop_trajectory.csv", n=20), imp.read_aria_trajectory),
         "global_points.csv.gz": (pts, imp.read_aria_points),
-        "m.pkl": (_hps_pickle(mps / "m.pkl", n=3), imp.read_hps_motion),
+        "m.pkl": (B.hps_pickle(mps / "m.pkl", n=3), imp.read_hps_motion),
         "cam.json": (cam, imp.read_hps_camera),
         "obj.json": (ir_obj, imp.read_ireplica_object),
         "mot.json": (ir_mot, imp.read_ireplica_motion),
-        "a.npz": (_amass(mps / "a.npz", n=3), imp.read_amass),
-        "b.bvh": (_bvh(mps / "b.bvh", n=3), read_bvh),
+        "a.npz": (B.amass(mps / "a.npz", n=3), imp.read_amass),
+        "b.bvh": (B.bvh(mps / "b.bvh", n=3), read_bvh),
     }
     for name, (src, reader) in files.items():
         reader(src)  # the valid file reads

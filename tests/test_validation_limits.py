@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from builders import edit_json, load_npz, rewrite_npz
 from conftest import BODY_FRAMES, OBJECT_NAME
 from hops_graph import limits
 from hops_graph.core.capture import read_capture
@@ -24,23 +25,6 @@ from hops_graph.cli import main
 from hops_graph.errors import CaptureError
 
 BOX = f"objects/{OBJECT_NAME}"
-
-
-def load_npz(path: Path) -> dict[str, np.ndarray]:
-    with np.load(path, allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
-
-
-def rewrite_npz(path: Path, **changes) -> None:
-    d = load_npz(path)
-    d.update(changes)
-    np.savez(path, **d)
-
-
-def edit_json(path: Path, fn) -> None:
-    d = json.loads(path.read_text())
-    fn(d)
-    path.write_text(json.dumps(d))
 
 
 def fault(folder: Path, file: str | None = None, key=None, frame=None, match=(), **kw) -> str:

@@ -50,7 +50,9 @@ from typing import Callable
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))  # conftest.make_tiny_capture
+sys.path.insert(0, str(ROOT / "tests"))  # conftest.make_tiny_capture, builders
+
+from builders import amass, aria_csv, bvh, deep_bvh, edit_json, hps_pickle, load_npz, rewrite_npz, tum  # noqa: E402
 
 #: File that marks a work folder as this script's (only such a folder is emptied).
 MARKER = ".bad_inputs-work"
@@ -59,30 +61,6 @@ SENTINEL = "user notes: do not delete\n"
 #: Words that must never appear in a message printed by the CLI (library words, raw reprs).
 LIBRARY_WORDS = re.compile(r"overwrite=|\bpass [a-z_]+=|np\.[a-z]+\d*\(|\barray\(|dtype\(|<class |"
                            r"\\n|b'\\x|too large or too deeply nested \((RecursionError|MemoryError)\)|internal error")
-
-BVH_HEAD = """HIERARCHY
-ROOT Hips
-{
-  OFFSET 0 0 0
-  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
-  JOINT Head
-  {
-    OFFSET 0 70 0
-    CHANNELS 3 Zrotation Xrotation Yrotation
-  }
-  JOINT LeftHand
-  {
-    OFFSET 60 50 0
-    CHANNELS 3 Zrotation Xrotation Yrotation
-  }
-  JOINT RightHand
-  {
-    OFFSET -60 50 0
-    CHANNELS 3 Zrotation Xrotation Yrotation
-  }
-}
-MOTION
-"""
 
 
 # ----------------------------------------------------------------------------- a case and its outcome
@@ -264,76 +242,11 @@ def npy_header(shape, descr="<f8") -> bytes:
     return b.getvalue()
 
 
-def load_npz(path: Path) -> dict:
-    with np.load(path, allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
-
-
-def rewrite_npz(path: Path, **changes) -> None:
-    d = load_npz(path)
-    d.update(changes)
-    np.savez(path, **d)
-
-
-def edit_json(path: Path, fn) -> None:
-    d = json.loads(path.read_text())
-    fn(d)
-    path.write_text(json.dumps(d))
-
-
 def plant(folder: Path, name: str = "notes.txt") -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     f = folder / name
     f.write_text(SENTINEL)
     return f
-
-
-def bvh(path: Path, n: int = 60, dt: float = 0.05) -> Path:
-    frames = [f"{0.01 * i:.3f} 95 0 {i % 30} 0 0 0 0 0 0 0 0 0 0 0" for i in range(n)]
-    path.write_text(BVH_HEAD + f"Frames: {n}\nFrame Time: {dt}\n" + "\n".join(frames) + "\n")
-    return path
-
-
-def deep_bvh(path: Path, n: int = 5000) -> Path:
-    lines = ["HIERARCHY", "ROOT J0", "{", "OFFSET 0 0 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
-    for i in range(1, n):
-        lines += [f"JOINT J{i}", "{", "OFFSET 0 1 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
-    lines += ["}"] * n + ["MOTION", "Frames: 1", "Frame Time: 0.1", " ".join(["0"] * 3 * n)]
-    path.write_text("\n".join(lines) + "\n")
-    return path
-
-
-def aria_csv(path: Path, n: int = 3000, t0_us: int = 149_202_610, rate_hz: float = 1000.0) -> Path:
-    from scipy.spatial.transform import Rotation
-
-    rows = ["graph_uid,tracking_timestamp_us,utc_timestamp_ns,tx_world_device,ty_world_device,"
-            "tz_world_device,qx_world_device,qy_world_device,qz_world_device,qw_world_device,quality_score"]
-    for i in range(n):
-        q = Rotation.from_rotvec([0, 0, 0.001 * i]).as_quat()
-        rows.append(f"g,{int(t0_us + i * 1e6 / rate_hz)},0,{0.001 * i:.6f},0.5,1.6,"
-                    + ",".join(f"{x:.9f}" for x in q) + ",0.5")
-    path.write_text("\n".join(rows) + "\n")
-    return path
-
-
-def tum(path: Path, n: int = 31, t0: float = 1311868163.8697, dt: float = 0.1) -> Path:
-    path.write_text("\n".join(f"{t0 + dt * i:.4f} {0.1 * i:.4f} 1.0 1.5 0 0 0 1" for i in range(n)) + "\n")
-    return path
-
-
-def hps_pickle(path: Path, n: int = 30) -> Path:
-    rng = np.random.default_rng(0)
-    with open(path, "wb") as f:
-        pickle.dump({"poses": rng.normal(0, 0.3, (n, 72)), "transes": rng.normal(0, 0.5, (n, 3))}, f)
-    return path
-
-
-def amass(path: Path, n: int = 20, **over) -> Path:
-    rng = np.random.default_rng(1)
-    d = {"poses": rng.normal(0, 0.3, (n, 72)), "trans": rng.normal(0, 0.5, (n, 3)), "mocap_framerate": 60.0}
-    d.update(over)
-    np.savez(path, **d)
-    return path
 
 
 def ireplica(folder: Path) -> tuple[Path, Path, Path]:
