@@ -70,20 +70,7 @@ def sync_time_offset_and_lever_arm(t_body: np.ndarray, T_imu_head: np.ndarray,
         v = np.column_stack([np.interp(tq[use], t_body, vel[:, i]) for i in range(3)])
         A = np.concatenate([v[:, :, None], T_q[:, :3, :3]], axis=2).reshape(-1, 4)
         b = (q_all[use] - T_q[:, :3, 3]).reshape(-1)
-        keep = np.ones(n, bool)
-        for _ in range(2):
-            rows = np.repeat(keep, 3)
-            x, *_ = np.linalg.lstsq(A[rows], b[rows], rcond=None)
-            r = np.linalg.norm((A @ x - b).reshape(-1, 3), axis=1)
-            sigma = 1.4826 * np.median(r[keep])
-            keep = r <= max(3.0 * sigma, 1e-9)
-        rows = np.repeat(keep, 3)
-        dof = max(rows.sum() - 4, 1)
-        s2 = float(((A[rows] @ x - b[rows]) ** 2).sum() / dof)
-        try:
-            std = float(np.sqrt(s2 * np.linalg.inv(A[rows].T @ A[rows])[0, 0]))
-        except np.linalg.LinAlgError:
-            std = np.inf
+        x, std = _trimmed_lstsq(A, b, n)
         e = float(np.clip(x[0], -max_step_s, max_step_s))
         d += e
         lever = x[1:].copy()
@@ -94,3 +81,23 @@ def sync_time_offset_and_lever_arm(t_body: np.ndarray, T_imu_head: np.ndarray,
              d, offset_s, std, lever[0], lever[1], lever[2], n, it)
     return LeverArmSync(d, lever, std, n, it)
 
+
+def _trimmed_lstsq(A: np.ndarray, b: np.ndarray, n: int) -> tuple[np.ndarray, float]:
+    """``x = (e, l)`` (4,) of the stacked 3-row blocks ``A x = b`` (A (3n,4), b (3n,)) by linear
+    least squares with one 3-sigma trim of the frames (sigma from the median absolute residual),
+    and the standard error (s) of ``e`` from the kept rows (inf when singular)."""
+    keep = np.ones(n, bool)
+    for _ in range(2):
+        rows = np.repeat(keep, 3)
+        x, *_ = np.linalg.lstsq(A[rows], b[rows], rcond=None)
+        r = np.linalg.norm((A @ x - b).reshape(-1, 3), axis=1)
+        sigma = 1.4826 * np.median(r[keep])
+        keep = r <= max(3.0 * sigma, 1e-9)
+    rows = np.repeat(keep, 3)
+    dof = max(rows.sum() - 4, 1)
+    s2 = float(((A[rows] @ x - b[rows]) ** 2).sum() / dof)
+    try:
+        std = float(np.sqrt(s2 * np.linalg.inv(A[rows].T @ A[rows])[0, 0]))
+    except np.linalg.LinAlgError:
+        std = np.inf
+    return x, std

@@ -4,8 +4,8 @@
 candidate ``camera_time_offset`` (``t_body = t_camera + offset``) on the same frames and the same
 2-point samples, and ranks the offsets by inlier count, then inlier RMS (or by the MSAC cost).
 
-:func:`register_imu_to_world` spans 77 lines, 27 of them its signature and docstring (about 50
-of code: checks, the shared frames and samples, the fits, the ranking, the result).
+Its steps: :func:`_checked_inputs`, :func:`_frames_used` (the shared frames), :func:`_fit_offsets`
+(the shared samples, one fit per offset), :func:`_choose_offset` (the ranking) and :func:`_z_offset`.
 """
 from __future__ import annotations
 
@@ -140,6 +140,49 @@ def _z_offset(z_mode, head_z_imu, cam_z_world, tq_inl, t_body, cam_inl) -> float
     return 0.0
 
 
+def _checked_inputs(t_body, head_xy_imu, t_cam, cam_xy_world, cam_ok, offsets_s) -> tuple:
+    """The arrays of :func:`register_imu_to_world` as float64 (``cam_ok`` bool, ``offsets_s`` at
+    least 1-d), checked (``ValueError``): ``(t_body, head_xy, t_cam, cam_xy, ok, offsets)``."""
+    t_body = np.asarray(t_body, np.float64)
+    t_cam = np.asarray(t_cam, np.float64)
+    head_xy = _as_xy(head_xy_imu, "head_xy_imu")
+    cam_xy = _as_xy(cam_xy_world, "cam_xy_world")
+    ok = np.asarray(cam_ok, bool)
+    offsets = np.atleast_1d(np.asarray(offsets_s, np.float64))
+    if head_xy.shape[0] != t_body.shape[0] or cam_xy.shape[0] != t_cam.shape[0] or ok.shape != t_cam.shape:
+        raise ValueError("t_body/head_xy_imu and t_cam/cam_xy_world/cam_ok must agree in length")
+    if offsets.size == 0:
+        raise ValueError("offsets_s must hold at least one candidate offset")
+    return t_body, head_xy, t_cam, cam_xy, ok, offsets
+
+
+def _fit_offsets(offsets, tc, t_body, head_xy, dst, iterations, seed, threshold_m, min_pair_distance_m,
+                 T_fixed) -> list:
+    """:func:`_fit_at_offset` for every candidate offset, on the same camera frames (times ``tc``,
+    XY ``dst``) and the same 2-point samples, on one BLAS thread."""
+    mu_d = dst.mean(axis=0)
+    dst_c = dst - mu_d
+    pi, pj = _sample_pairs(len(tc), iterations, seed)
+    with _single_threaded_blas():
+        return [_fit_at_offset(off, tc, t_body, head_xy, dst, dst_c, mu_d, pi, pj, threshold_m,
+                               min_pair_distance_m, T_fixed) for off in offsets]
+
+
+def _choose_offset(fits, offsets, score, min_inliers, n_used, threshold_m) -> tuple:
+    """The best offset by ``score`` and the score table: ``(best, counts, rms_m, cost_m2)``, one
+    entry per offset; raises :class:`SolverError` when the best has no fit or too few inliers."""
+    counts = np.array([int(f[1].sum()) for f in fits])
+    rmss = np.array([f[2] for f in fits])
+    costs = np.array([f[3] for f in fits])
+    best = _rank(counts, rmss, costs, score)
+    if fits[best][0] is None or counts[best] < min_inliers:
+        raise SolverError(
+            f"no candidate time offset in [{offsets.min():.3f}, {offsets.max():.3f}] s aligns the "
+            f"IMU head to at least {min_inliers} of {n_used} camera localizations within "
+            f"{threshold_m} m in XY (best: {int(counts[best])} at {offsets[best]:.3f} s)")
+    return best, counts, rmss, costs
+
+
 def register_imu_to_world(t_body: np.ndarray, head_xy_imu: np.ndarray, t_cam: np.ndarray,
                           cam_xy_world: np.ndarray, cam_ok: np.ndarray, offsets_s: np.ndarray, *,
                           threshold_m: float = 0.3, iterations: int = 128, seed: int = 0,
@@ -169,41 +212,18 @@ def register_imu_to_world(t_body: np.ndarray, head_xy_imu: np.ndarray, t_cam: np
     localizations take well under a second.
     """
     t0 = time.perf_counter()
-    t_body = np.asarray(t_body, np.float64)
-    t_cam = np.asarray(t_cam, np.float64)
-    head_xy = _as_xy(head_xy_imu, "head_xy_imu")
-    cam_xy = _as_xy(cam_xy_world, "cam_xy_world")
-    ok = np.asarray(cam_ok, bool)
-    offsets = np.atleast_1d(np.asarray(offsets_s, np.float64))
-    if head_xy.shape[0] != t_body.shape[0] or cam_xy.shape[0] != t_cam.shape[0] or ok.shape != t_cam.shape:
-        raise ValueError("t_body/head_xy_imu and t_cam/cam_xy_world/cam_ok must agree in length")
-    if offsets.size == 0:
-        raise ValueError("offsets_s must hold at least one candidate offset")
+    t_body, head_xy, t_cam, cam_xy, ok, offsets = _checked_inputs(t_body, head_xy_imu, t_cam,
+                                                                  cam_xy_world, cam_ok, offsets_s)
     used = _frames_used(t_body, t_cam, ok & np.isfinite(cam_xy).all(axis=1), offsets, window_s,
                         min_inliers)
     n_used = int(used.sum())
     idx = np.flatnonzero(used)
     tc = t_cam[idx]
-    dst = cam_xy[idx]
-    mu_d = dst.mean(axis=0)
-    dst_c = dst - mu_d
-    pi, pj = _sample_pairs(n_used, iterations, seed)
-
     T_fixed = None if T_world_imu_fixed is None else np.asarray(T_world_imu_fixed, np.float64)
-    with _single_threaded_blas():
-        fits = [_fit_at_offset(off, tc, t_body, head_xy, dst, dst_c, mu_d, pi, pj, threshold_m,
-                               min_pair_distance_m, T_fixed) for off in offsets]
-    n_off = len(offsets)
-    counts = np.array([int(f[1].sum()) for f in fits])
-    rmss = np.array([f[2] for f in fits])
-    costs = np.array([f[3] for f in fits])
-    best = _rank(counts, rmss, costs, score)
+    fits = _fit_offsets(offsets, tc, t_body, head_xy, cam_xy[idx], iterations, seed, threshold_m,
+                        min_pair_distance_m, T_fixed)
+    best, counts, rmss, costs = _choose_offset(fits, offsets, score, min_inliers, n_used, threshold_m)
     model, inl = fits[best][0], fits[best][1]
-    if model is None or counts[best] < min_inliers:
-        raise SolverError(
-            f"no candidate time offset in [{offsets.min():.3f}, {offsets.max():.3f}] s aligns the "
-            f"IMU head to at least {min_inliers} of {n_used} camera localizations within "
-            f"{threshold_m} m in XY (best: {int(counts[best])} at {offsets[best]:.3f} s)")
     off = float(offsets[best])
     if T_fixed is not None:
         z = float(T_fixed[2, 3])
@@ -215,7 +235,7 @@ def register_imu_to_world(t_body: np.ndarray, head_xy_imu: np.ndarray, t_cam: np
     dt = time.perf_counter() - t0
     log.info("XY registration: offset %.4f s (grid of %d), %d/%d inliers within %.2f m, "
              "rms %.4f m, yaw %.3f deg, t (%.3f, %.3f, %.3f) m, %.3f s",
-             off, n_off, counts[best], n_used, threshold_m, rmss[best], np.degrees(model.yaw),
+             off, len(offsets), counts[best], n_used, threshold_m, rmss[best], np.degrees(model.yaw),
              T_world_imu[0, 3], T_world_imu[1, 3], T_world_imu[2, 3], dt)
     return Registration(T_world_imu, model.yaw, T_world_imu[:2, 3].copy(), z, off, used, inliers,
                         float(rmss[best]), offsets, counts, rmss, costs, dt)
