@@ -14,7 +14,7 @@ import numpy as np
 from factors import camera as f_camera
 from factors.noise import diagonal, pose_sigmas, robust
 
-from ..core.geometry import interpolate_poses
+from ..core.geometry import interpolate_poses, nearest_index
 from .problem import DEG, Factor, Problem
 
 
@@ -62,9 +62,7 @@ def camera_factors(p: Problem, tau0: float, kernel: str, per_keyframe: int | Non
     ok, tb = gated_inside(p, tau0, frames)
     if len(ok) == 0:
         return []
-    k = np.clip(np.searchsorted(p.kt, tb), 0, len(p.kt) - 1)
-    prev = np.clip(k - 1, 0, len(p.kt) - 1)
-    k = np.where(np.abs(p.kt[prev] - tb) < np.abs(p.kt[k] - tb), prev, k)
+    k = nearest_index(p.kt, tb)
     if limit > 0:
         keep = np.zeros(len(ok), bool)
         conf = cam.confidence[ok]

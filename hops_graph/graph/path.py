@@ -21,7 +21,7 @@ from factors import imu as f_imu
 from factors import priors as f_priors
 from factors.noise import diagonal, robust
 
-from ..core.geometry import interpolate_poses, make_pose, rot_z
+from ..core.geometry import interpolate_poses, make_pose, nearest_index, rot_z
 from .config import CurvatureConfig, ImuConfig
 from .keys import ROOT, symbol
 from .lm import LMConfig, levenberg_marquardt
@@ -93,9 +93,7 @@ def bend_path_graph(points_xy: np.ndarray, control_xy: np.ndarray, cfg: PathGrap
             base.add(f_curvature.curvature_factor(keys[k - 1], keys[k], keys[k + 1], T[kf[k - 1:k + 2], :3, 3],
                                                   float(psi[k]), noise))
     rows = np.flatnonzero(np.isfinite(ctrl).all(axis=1))
-    near = np.clip(np.searchsorted(kf, rows), 0, len(kf) - 1)
-    prev = np.clip(near - 1, 0, len(kf) - 1)
-    near = np.where(np.abs(kf[prev] - rows) < np.abs(kf[near] - rows), prev, near)
+    near = nearest_index(kf, rows)
 
     def graph(kernel: str):
         g = gtsam.NonlinearFactorGraph(base)

@@ -11,7 +11,7 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation, Slerp
 
 from ..core.capture import BodyStream, Capture, ContactInterval
-from ..core.geometry import make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix
+from ..core.geometry import make_pose, matrix_to_rotvec, nearest_index, rot_z, rotvec_to_matrix
 from ..core.kinematics import forward_kinematics
 from .registration import RegistrationResult
 from .tape import TapeConfig, run_tape
@@ -42,10 +42,7 @@ def camera_head_controls(capture: Capture, reg: RegistrationResult, gate: float)
     T_head = cam.T_world_camera[ok] @ np.linalg.inv(reg.T_head_camera)
     tb = cam.t[ok] + reg.camera_time_offset_s
     inside = (tb >= t_body[0]) & (tb <= t_body[-1])
-    idx = np.clip(np.searchsorted(t_body, tb[inside]), 0, len(t_body) - 1)
-    prev = np.clip(idx - 1, 0, len(t_body) - 1)
-    idx = np.where(np.abs(t_body[prev] - tb[inside]) < np.abs(t_body[idx] - tb[inside]), prev, idx)
-    ctrl[idx] = T_head[inside, :2, 3]
+    ctrl[nearest_index(t_body, tb[inside])] = T_head[inside, :2, 3]
     return ctrl
 
 
