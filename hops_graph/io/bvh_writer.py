@@ -52,7 +52,6 @@ SINGLE_FRAME_TIME = 1.0 / 30.0
 DEFAULT_END_SITE_M = 0.1
 
 
-
 def euler_zxy(R: np.ndarray) -> np.ndarray:
     """Intrinsic Z-X-Y Euler angles (..., 3) rad of rotations (..., 3, 3): ``R = Rz(a) Rx(b) Ry(c)``.
 
@@ -135,21 +134,10 @@ def write_bvh(path: str | Path, body: BodyStream, up: str = "y", scale: float = 
         raise ConfigError(f"BVH up axis must be 'y' or 'z', got {up!r}")
     if not (isinstance(scale, (int, float, np.floating)) and np.isfinite(scale) and scale > 0):
         raise ConfigError(f"BVH scale must be a positive number of file units per metre, got {scale!r}")
-    t = np.asarray(body.t, dtype=np.float64)
     N, J = body.n_frames, body.n_joints
     if N == 0:
         raise ConfigError("cannot write a BVH of a body stream without frames")
-    if frame_time is None:
-        if N > 1:
-            dt = np.diff(t)
-            frame_time = float(np.median(dt))
-            if np.abs(dt - frame_time).max() > 0.01 * frame_time:
-                log.warning("%s: body frames are not evenly spaced (diff(t) %.6g..%.6g s); the BVH "
-                            "uses the median frame time %.6g s", path, dt.min(), dt.max(), frame_time)
-        else:
-            frame_time = SINGLE_FRAME_TIME
-    if not (np.isfinite(frame_time) and frame_time > 0):
-        raise ConfigError(f"BVH frame time must be a positive number of seconds, got {frame_time!r}")
+    frame_time = _frame_time(np.asarray(body.t, dtype=np.float64), frame_time, path)
 
     # Our z-up quantities in file axes: v_file = C.T v, R_file = C.T R C (C = I for up="z").
     C = Y_UP_TO_Z_UP if up == "y" else np.eye(3)
@@ -161,10 +149,43 @@ def write_bvh(path: str | Path, body: BodyStream, up: str = "y", scale: float = 
 
     parents = np.asarray(body.parents)
     order = _depth_first(parents)
-    names = _safe_names(tuple(body.joint_names))
+    lines = _hierarchy_lines(parents, order, _safe_names(tuple(body.joint_names)), offsets, up_axis, scale)
+    lines.append("MOTION")
+    lines.append(f"Frames: {N}")
+    lines.append(f"Frame Time: {float(frame_time)!r}")
+    cols = np.concatenate([root[:, None, :], angles[:, order, :]], axis=1).reshape(N, -1)
+    lines.extend(" ".join(map(repr, r)) for r in cols.tolist())
+    _write_atomic(path, "\n".join(lines) + "\n")
+    log.debug("wrote %s: %d joints, %d frames at %.4g s, up %s, %g units/m", path, J, N,
+              frame_time, up, scale)
+    return path
+
+
+def _frame_time(t: np.ndarray, frame_time: float | None, path: Path) -> float:
+    """``frame_time``, or the median of ``diff(t)`` (:data:`SINGLE_FRAME_TIME` for one frame),
+    with a warning when the frames are not evenly spaced (within 1 %). Raises ConfigError when
+    it is not a positive number of seconds."""
+    if frame_time is None:
+        if len(t) > 1:
+            dt = np.diff(t)
+            frame_time = float(np.median(dt))
+            if np.abs(dt - frame_time).max() > 0.01 * frame_time:
+                log.warning("%s: body frames are not evenly spaced (diff(t) %.6g..%.6g s); the BVH "
+                            "uses the median frame time %.6g s", path, dt.min(), dt.max(), frame_time)
+        else:
+            frame_time = SINGLE_FRAME_TIME
+    if not (np.isfinite(frame_time) and frame_time > 0):
+        raise ConfigError(f"BVH frame time must be a positive number of seconds, got {frame_time!r}")
+    return frame_time
+
+
+def _hierarchy_lines(parents: np.ndarray, order: list[int], names: list[str], offsets: np.ndarray,
+                     up_axis: int, scale: float) -> list[str]:
+    """The ``HIERARCHY`` block's lines: the joints in depth-first ``order`` with their offsets
+    (file units) and channels, an End Site under every leaf."""
+    J = len(parents)
     has_child = np.zeros(J, dtype=bool)
     has_child[parents[parents >= 0]] = True
-
     lines = ["HIERARCHY"]
     depth = {0: 0}
     open_depths: list[int] = []  # depths of joints whose block is still open, innermost last
@@ -193,14 +214,12 @@ def write_bvh(path: str | Path, body: BodyStream, up: str = "y", scale: float = 
         open_depths.append(d)
     while open_depths:
         lines.append("  " * open_depths.pop() + "}")
+    return lines
 
-    lines.append("MOTION")
-    lines.append(f"Frames: {N}")
-    lines.append(f"Frame Time: {float(frame_time)!r}")
-    cols = np.concatenate([root[:, None, :], angles[:, order, :]], axis=1).reshape(N, -1)
-    lines.extend(" ".join(map(repr, r)) for r in cols.tolist())
-    text = "\n".join(lines) + "\n"
 
+def _write_atomic(path: Path, text: str) -> None:
+    """``text`` to ``path`` through a temporary file in the same folder, renamed into place (a
+    failure leaves no partial file)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -210,6 +229,3 @@ def write_bvh(path: str | Path, body: BodyStream, up: str = "y", scale: float = 
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    log.debug("wrote %s: %d joints, %d frames at %.4g s, up %s, %g units/m", path, J, N,
-              frame_time, up, scale)
-    return path

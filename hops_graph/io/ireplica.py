@@ -27,6 +27,14 @@ class AnchorObject:
     T: np.ndarray
 
 
+def _check_entry(e, keys: tuple[str, ...], path: Path, key: str) -> None:
+    """Fail (naming ``key``) unless the list entry ``e`` is a JSON object holding every one of ``keys``."""
+    if not isinstance(e, dict):
+        _fail(path, f"must be an object with {', '.join(keys[:-1])} and {keys[-1]}", key=key)
+    for sub in keys:
+        if sub not in e:
+            _fail(path, "required key is missing", key=f"{key}.{sub}")
+
 
 @_robust("iReplica object JSON")
 def read_ireplica_object(path: str | Path) -> AnchorObject:
@@ -63,11 +71,7 @@ def read_ireplica_object(path: str | Path) -> AnchorObject:
     t = np.zeros(len(locs))
     T = np.zeros((len(locs), 4, 4))
     for i, e in enumerate(locs):
-        if not isinstance(e, dict):
-            _fail(path, "must be an object with time, position and quaternion", key=f"locations[{i}]")
-        for sub in ("time", "position", "quaternion"):
-            if sub not in e:
-                _fail(path, "required key is missing", key=f"locations[{i}].{sub}")
+        _check_entry(e, ("time", "position", "quaternion"), path, f"locations[{i}]")
         t[i] = _time(e["time"], path, f"locations[{i}].time")
         pos = _position(e["position"], path, f"locations[{i}].position")
         q = _unit_quat(_numbers(e["quaternion"], 4, path, f"locations[{i}].quaternion"), path,
@@ -92,11 +96,7 @@ def read_ireplica_motion(path: str | Path) -> SmplMotion:
     t, poses, trans = np.zeros(n), np.zeros((n, 72)), np.zeros((n, 3))
     shape = None
     for i, e in enumerate(d):
-        if not isinstance(e, dict):
-            _fail(path, "must be an object with time, pose and translation", key=f"[{i}]")
-        for sub in ("time", "pose", "translation"):
-            if sub not in e:
-                _fail(path, "required key is missing", key=f"[{i}].{sub}")
+        _check_entry(e, ("time", "pose", "translation"), path, f"[{i}]")
         t[i] = _time(e["time"], path, f"[{i}].time")
         poses[i] = _numbers(e["pose"], 72, path, f"[{i}].pose")
         trans[i] = _numbers(e["translation"], 3, path, f"[{i}].translation")

@@ -157,88 +157,106 @@ def scan_nesting(data: bytes) -> None:
     opcodes alone (nothing is built). Each stack entry is a one-item list holding its depth, shared
     with the memo, so a memoized container that grows later is seen grown; malformed opcode streams
     raise ValueError/KeyError/IndexError (reported as unreadable by :func:`load_pickle`)."""
-    max_depth = limits.MAX_NESTING_DEPTH
-    stack: list[list[int]] = []
-    marks: list[int] = []
-    memo: dict[int, list[int]] = {}
+    scan = _NestingScan(limits.MAX_NESTING_DEPTH)
+    for op, arg, _ in pickletools.genops(data):
+        if not scan.container_op(op.name):
+            scan.stack_op(op.name, arg)
 
-    def push(depth: int) -> None:
-        if depth > max_depth:
-            raise _Limit(f"data nested deeper than {max_depth} levels (hops_graph.limits.MAX_NESTING_DEPTH)")
-        stack.append([depth])
 
-    def pop_mark() -> list[list[int]]:
-        k = marks.pop()
-        items = stack[k:]
-        del stack[k:]
+class _NestingScan:
+    """The state of :func:`scan_nesting`: the depths on the pickle machine's stack, its marks and memo."""
+
+    def __init__(self, max_depth: int):
+        self.max_depth = max_depth
+        self.stack: list[list[int]] = []
+        self.marks: list[int] = []
+        self.memo: dict[int, list[int]] = {}
+
+    def push(self, depth: int) -> None:
+        if depth > self.max_depth:
+            raise _Limit(f"data nested deeper than {self.max_depth} levels (hops_graph.limits.MAX_NESTING_DEPTH)")
+        self.stack.append([depth])
+
+    def pop_mark(self) -> list[list[int]]:
+        k = self.marks.pop()
+        items = self.stack[k:]
+        del self.stack[k:]
         return items
 
-    def grow(node: list[int], items) -> None:
+    def grow(self, node: list[int], items) -> None:
         d = max((i[0] for i in items), default=0) + 1
         if d > node[0]:
-            if d > max_depth:
-                raise _Limit(f"data nested deeper than {max_depth} levels (hops_graph.limits.MAX_NESTING_DEPTH)")
+            if d > self.max_depth:
+                raise _Limit(f"data nested deeper than {self.max_depth} levels "
+                             "(hops_graph.limits.MAX_NESTING_DEPTH)")
             node[0] = d
 
-    for op, arg, _ in pickletools.genops(data):
-        name = op.name
+    def container_op(self, name: str) -> bool:
+        """Track an opcode that pushes a value or fills a container; False for any other."""
+        stack = self.stack
         if name in _PUSH_SCALAR:
-            push(0)
+            self.push(0)
         elif name in _EMPTY:
-            push(1)
-        elif name == "MARK":
-            marks.append(len(stack))
+            self.push(1)
         elif name in _FROM_MARK:
-            items = pop_mark()
-            push(max((i[0] for i in items), default=0) + 1)
+            items = self.pop_mark()
+            self.push(max((i[0] for i in items), default=0) + 1)
         elif name in ("TUPLE1", "TUPLE2", "TUPLE3"):
             n = int(name[-1])
             if len(stack) < n:
                 raise ValueError(f"{name} on a stack of {len(stack)} items")
             items = stack[-n:]
             del stack[-n:]
-            push(max(i[0] for i in items) + 1)
+            self.push(max(i[0] for i in items) + 1)
         elif name == "APPEND":
             item = stack.pop()
-            grow(stack[-1], [item])
+            self.grow(stack[-1], [item])
         elif name == "SETITEM":
             v, k = stack.pop(), stack.pop()
-            grow(stack[-1], [k, v])
+            self.grow(stack[-1], [k, v])
         elif name in _INTO_TOP_FROM_MARK:
-            items = pop_mark()
-            grow(stack[-1], items)
+            items = self.pop_mark()
+            self.grow(stack[-1], items)
         elif name == "BUILD":
             state = stack.pop()
-            grow(stack[-1], [state])
+            self.grow(stack[-1], [state])
         elif name in ("REDUCE", "NEWOBJ"):
             args, _f = stack.pop(), stack.pop()
-            push(args[0])
+            self.push(args[0])
         elif name == "NEWOBJ_EX":
             kw, args, _c = stack.pop(), stack.pop(), stack.pop()
-            push(max(kw[0], args[0]))
+            self.push(max(kw[0], args[0]))
         elif name == "STACK_GLOBAL":
             stack.pop()
             stack.pop()
-            push(0)
+            self.push(0)
         elif name == "BINPERSID":
             stack.pop()
-            push(0)
+            self.push(0)
+        else:
+            return False
+        return True
+
+    def stack_op(self, name: str, arg) -> None:
+        """Track a mark, pop, dup or memo opcode (PROTO, FRAME, STOP, READONLY_BUFFER: nothing)."""
+        stack = self.stack
+        if name == "MARK":
+            self.marks.append(len(stack))
         elif name == "POP":
-            if marks and marks[-1] == len(stack):  # POP of a MARK
-                marks.pop()
+            if self.marks and self.marks[-1] == len(stack):  # POP of a MARK
+                self.marks.pop()
             else:
                 stack.pop()
         elif name == "POP_MARK":
-            pop_mark()
+            self.pop_mark()
         elif name == "DUP":
             stack.append(stack[-1])
         elif name in ("PUT", "BINPUT", "LONG_BINPUT"):
-            memo[arg] = stack[-1]
+            self.memo[arg] = stack[-1]
         elif name == "MEMOIZE":
-            memo[len(memo)] = stack[-1]
+            self.memo[len(self.memo)] = stack[-1]
         elif name in ("GET", "BINGET", "LONG_BINGET"):
-            stack.append(memo[arg])
-        # PROTO, FRAME, STOP, READONLY_BUFFER: nothing to track
+            stack.append(self.memo[arg])
 
 
 # ----------------------------------------------------------------------------- structure check

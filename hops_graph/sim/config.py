@@ -59,6 +59,12 @@ def _check(cfg, nonneg: tuple[str, ...] = (), positive: tuple[str, ...] = (),
             raise ValueError(f"{name}.{k} must lie in [0, 1], got {v!r}")
 
 
+def _check_order(cfg, lo: str, hi: str) -> None:
+    """Raise ValueError unless field ``hi`` >= field ``lo`` (the two ends of a uniform range)."""
+    if getattr(cfg, hi) < getattr(cfg, lo):
+        raise ValueError(f"{type(cfg).__name__}.{hi} ({getattr(cfg, hi)}) must be >= {lo} ({getattr(cfg, lo)})")
+
+
 @dataclass(frozen=True)
 class ImuConfig:
     """IMU motion capture (``body.npz``): frame Z, drift and joint-angle noise.
@@ -189,12 +195,8 @@ class CameraConfig:
         if not MIN_RATE_HZ <= self.rate_hz <= MAX_SIM_CAMERA_RATE_HZ:
             raise ValueError(f"CameraConfig.rate_hz must lie in [{MIN_RATE_HZ:g}, {MAX_SIM_CAMERA_RATE_HZ:g}] Hz, "
                              f"got {self.rate_hz:g}")
-        if self.outlier_max_m < self.outlier_min_m:
-            raise ValueError(f"CameraConfig.outlier_max_m ({self.outlier_max_m}) must be >= outlier_min_m "
-                             f"({self.outlier_min_m})")
-        if self.blank_max_s < self.blank_min_s:
-            raise ValueError(f"CameraConfig.blank_max_s ({self.blank_max_s}) must be >= blank_min_s "
-                             f"({self.blank_min_s})")
+        _check_order(self, "outlier_min_m", "outlier_max_m")
+        _check_order(self, "blank_min_s", "blank_max_s")
         if not (self.hfov_deg < 180 and self.vfov_deg < 180):
             raise ValueError("CameraConfig.hfov_deg and vfov_deg must be below 180 deg")
         if len(self.mount_translation_m) != 3:
@@ -256,9 +258,7 @@ class ObjectLocConfig:
                          "outlier_conf_beta_b", "n_visibility_points"),
                unit=("min_visible_fraction", "detect_prob", "outlier_rate"),
                at_most={"stride": MAX_STRIDE, "n_visibility_points": MAX_VISIBILITY_POINTS})
-        if self.outlier_max_m < self.outlier_min_m:
-            raise ValueError(f"ObjectLocConfig.outlier_max_m ({self.outlier_max_m}) must be >= "
-                             f"outlier_min_m ({self.outlier_min_m})")
+        _check_order(self, "outlier_min_m", "outlier_max_m")
 
 
 @dataclass(frozen=True)
