@@ -64,5 +64,7 @@ def joint_poses(parents, offsets, local_rotvec, root_translation) -> np.ndarray:
 
 
 def body_fk(body) -> tuple[np.ndarray, np.ndarray]:
-    """Forward kinematics of a :class:`~hops_graph.core.capture.BodyStream`."""
+    """Forward kinematics of a :class:`~hops_graph.core.capture.BodyStream` (or of anything with its
+    ``parents``, ``offsets``, ``local_rotvec`` and ``root_translation``, e.g. the simulator's
+    :class:`~hops_graph.sim.truth.Truth`): world joint positions (N,J,3) m and rotations (N,J,3,3)."""
     return forward_kinematics(body.parents, body.offsets, body.local_rotvec, body.root_translation)

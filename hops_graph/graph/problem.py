@@ -37,7 +37,7 @@ from ..errors import SolverError
 from ..core.geometry import make_pose
 from .config import GraphConfig
 from .keys import CONTACT_POINT, HAND_OFFSET, HEAD, HEAD_CAMERA, OBJECT, OFFSET, REST, ROOT, WORLD, symbol
-from ..core.kinematics import forward_kinematics
+from ..core.kinematics import body_fk
 from ..reference.registration import RegistrationResult
 
 log = logging.getLogger(__name__)
@@ -122,8 +122,7 @@ def keyframes(t: np.ndarray, keyframe_hz: float, forced: list[int]) -> np.ndarra
 def imu_body_poses(capture: Capture) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """IMU forward kinematics in Z: joint positions (N,J,3), rotations (N,J,3,3), root and head
     poses (N,4,4)."""
-    b = capture.body
-    x, R = forward_kinematics(b.parents, b.offsets, b.local_rotvec, b.root_translation)
+    x, R = body_fk(capture.body)
     ir, ih = capture.role_index("root"), capture.role_index("head")
     return x, R, make_pose(R[:, ir], x[:, ir]), make_pose(R[:, ih], x[:, ih])
 

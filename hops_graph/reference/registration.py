@@ -65,6 +65,7 @@ import numpy as np
 
 from ..core.capture import Calibration, Capture
 from ..core.geometry import chordal_mean_rotation, interpolate_poses, make_pose
+from ..core.kinematics import body_fk
 from ..errors import SolverError
 from .camera_mount import (estimate_head_camera, head_from_camera, mean_head_camera,
                            select_closest_frames)
@@ -119,10 +120,7 @@ class RegistrationResult:
 
 def imu_head_poses(capture: Capture) -> np.ndarray:
     """The IMU head joint's poses T_imu_head (N,4,4) in frame Z, by forward kinematics."""
-    from ..core.kinematics import forward_kinematics
-
-    b = capture.body
-    x, R = forward_kinematics(b.parents, b.offsets, b.local_rotvec, b.root_translation)
+    x, R = body_fk(capture.body)
     h = capture.role_index("head")
     return make_pose(R[:, h], x[:, h])
 

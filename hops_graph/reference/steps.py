@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from ..core.capture import BodyStream, Capture, ContactInterval
 from ..core.geometry import make_pose, matrix_to_rotvec, nearest_index, rot_z, rotvec_to_matrix
-from ..core.kinematics import forward_kinematics
+from ..core.kinematics import body_fk as fk  # noqa: F401  (reference.hops imports fk from here)
 from .registration import RegistrationResult
 from .tape import TapeConfig, run_tape
 
@@ -24,10 +24,6 @@ def body_in_world(body: BodyStream, T_world_imu: np.ndarray) -> BodyStream:
     rv[:, 0] = matrix_to_rotvec(R_root)
     tr = body.root_translation @ T_world_imu[:3, :3].T + T_world_imu[:3, 3]
     return BodyStream(body.t, body.joint_names, body.parents, body.offsets, rv, tr)
-
-
-def fk(body: BodyStream) -> tuple[np.ndarray, np.ndarray]:
-    return forward_kinematics(body.parents, body.offsets, body.local_rotvec, body.root_translation)
 
 
 def camera_head_controls(capture: Capture, reg: RegistrationResult, gate: float) -> np.ndarray:

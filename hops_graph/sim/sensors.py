@@ -36,7 +36,7 @@ from scipy.spatial.transform import Rotation
 from ..core.capture import (BodyStream, Calibration, CameraStream, Capture, ContactInterval, GroundTruth, Meta,
                        ObjectLocalizations, SceneObject)
 from ..core.geometry import invert_pose, make_pose, matrix_to_rotvec, rot_z, rotvec_to_matrix
-from ..core.kinematics import forward_kinematics
+from ..core.kinematics import body_fk
 from .config import CameraConfig, ContactConfig, ImuConfig, ObjectLocConfig, SensorConfig
 from .points import gt_point_clouds
 from .truth import ObjectTruth, Truth
@@ -470,7 +470,7 @@ def simulate_sensors(truth: Truth, seed: int, config: SensorConfig | None = None
     calib = draw_calibration(rng["calib"], cfg.imu, cfg.camera)
     imu = simulate_imu(truth, calib.T_world_imu, rng["imu"], cfg.imu)
 
-    x_w, R_w = forward_kinematics(truth.parents, truth.offsets, truth.local_rotvec, truth.root_translation)
+    x_w, R_w = body_fk(truth)
     head = truth.joint_names.index(truth.roles["head"])
     T_world_head = make_pose(R_w[:, head], x_w[:, head])
 

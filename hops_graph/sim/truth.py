@@ -14,7 +14,7 @@ import numpy as np
 
 from ..core.capture import ContactInterval, Hinge, ObjectModel
 from ..core.geometry import transform_points
-from ..core.kinematics import forward_kinematics
+from ..core.kinematics import body_fk
 from ..errors import ConfigError
 
 log = logging.getLogger(__name__)
@@ -77,7 +77,7 @@ class Truth:
 def contact_errors(truth: Truth) -> list[np.ndarray]:
     """Per contact, the distance (m) of each contacting wrist from its contact point at every
     contact frame, (K, hands)."""
-    x, _ = forward_kinematics(truth.parents, truth.offsets, truth.local_rotvec, truth.root_translation)
+    x, _ = body_fk(truth)
     out = []
     for c in truth.contacts:
         k = (truth.t >= c.interval.start) & (truth.t <= c.interval.end)
