@@ -38,6 +38,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..core.capture import BodyStream
+from ..core.kinematics import forward_kinematics_matrices
 from ..errors import CaptureError, ConfigError
 from .bvh_parse import BvhHierarchy, BvhJoint, locate_motion, parse_frames, parse_hierarchy, split_lines
 from .bvh_roles import find_roles
@@ -147,8 +148,6 @@ def choose_scale(heights_units: list[float], path: Path | str = "") -> float:
 def _height_estimates(h: BvhHierarchy, R_local: np.ndarray, root_pos: np.ndarray,
                       up_axis: int) -> list[float]:
     """Body height estimates in file units: rest pose, then the median over the frames."""
-    from ..core.kinematics import forward_kinematics_matrices
-
     parents = np.array([j.parent for j in h.joints])
     offsets = np.array([j.offset for j in h.joints])
     offsets[0] = 0.0
