@@ -200,10 +200,87 @@ class DriftRows(list):
         return [r for r in self if r.get("status") == "failed"]
 
 
-def _skipped(dataset: str, method: str, message: str) -> dict:
+def _skipped(dataset: str, method: str, message: str, status: str = "skipped") -> dict:
     row = {k: None for k in CSV_FIELDS}
-    row.update(dataset=dataset, method=method, status="skipped", message=message)
+    row.update(dataset=dataset, method=method, status=status, message=message)
     return row
+
+
+def _check_known(names, known, what: str) -> list[str]:
+    """``names`` as a list (default: all of ``known``); ConfigError naming the unknown ones."""
+    names = list(names) if names is not None else list(known)
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ConfigError(f"unknown {what}(s) {', '.join(map(repr, unknown))} (known: {', '.join(known)})")
+    return names
+
+
+def _read_dataset(root: Path, name: str) -> tuple[str, tuple[np.ndarray, np.ndarray] | str]:
+    """``("ok", (t, p))``: the dataset's truth at the body rate; ``("skipped", why)`` when its file
+    is absent; ``("failed", why)`` when it cannot be read."""
+    rel, loader = DATASETS[name]
+    if not (root / rel).exists():
+        return "skipped", f"{root / rel} is absent"
+    try:
+        t, p_true = loader(root)
+        if len(t) < 2 or not np.all(np.isfinite(p_true)):
+            raise ValueError("fewer than two finite positions")
+    except Exception as e:  # a damaged data file fails its cases, not the bench
+        return "failed", f"reading {root / rel}: {type(e).__name__}: {' '.join(str(e).split())[:200]}"
+    return "ok", (t, p_true)
+
+
+def _bend_row(name: str, method: str, t: np.ndarray, p_true: np.ndarray, p_drift: np.ndarray, C: np.ndarray,
+              counts: dict, ate0: float) -> dict:
+    """One case: bend the drifting path with ``method`` and score it (a raising or non-finite
+    method gives ``status="failed"``)."""
+    row = {"dataset": name, "method": method, "n_frames": len(t), "duration_s": float(t[-1]),
+           "ate_drift_m": ate0, **counts, "message": ""}
+    t0 = time.perf_counter()
+    try:
+        bent = np.asarray(BENDING_METHODS[method](p_drift[:, :2].copy(), C.copy()))
+        row["ate_bent_m"] = xy_ate(bent, p_true)
+        if math.isfinite(row["ate_bent_m"]):
+            row["status"] = "ok"
+            row["ate_reduction"] = 1.0 - row["ate_bent_m"] / ate0 if ate0 > 0 else None
+        else:
+            row.update(status="failed", ate_bent_m=None, ate_reduction=None,
+                       message="the bent path is not finite")
+    except Exception as e:  # one failing method must not stop the others
+        log.debug("drift case %s / %s failed", name, method, exc_info=True)
+        row.update(status="failed", ate_bent_m=None, ate_reduction=None,
+                   message=f"{type(e).__name__}: {' '.join(str(e).split())}")
+    row["runtime_s"] = time.perf_counter() - t0
+    return row
+
+
+def _dataset_rows(name: str, di: int, root: Path, methods: list[str], seed: int, imu: ImuConfig,
+                  control: ControlConfig, progress: list[int]) -> list[dict]:
+    """The rows of one dataset (index ``di``), one per method; ``progress``: [done, total], updated."""
+    status, truth = _read_dataset(root, name)
+    if status != "ok":
+        progress[0] += len(methods)
+        if status == "skipped":
+            log.info("bench: drift %d/%d %s: skipped, %s", progress[0], progress[1], name, truth)
+        else:
+            log.warning("bench: drift %d/%d %s: FAILED: %s", progress[0], progress[1], name, truth)
+        return [_skipped(name, m, truth, status) for m in methods]
+    t, p_true = truth
+    p_drift, C, counts = make_case(t, p_true, seed * 1000 + di, imu, control)
+    ate0 = xy_ate(p_drift, p_true)
+    log.info("drift case %s: %d frames (%.1f s), drift ATE %.3f m, %d control points (%d outliers pass the gate)",
+             name, len(t), t[-1], ate0, counts["n_control"], counts["n_outliers_gated_in"])
+    rows = []
+    for m in methods:
+        row = _bend_row(name, m, t, p_true, p_drift, C, counts, ate0)
+        progress[0] += 1
+        head = f"bench: drift {progress[0]}/{progress[1]} {name} / {m}"
+        if row["status"] == "ok":
+            log.info("%s: ok in %.1f s, ATE %.3f -> %.3f m", head, row["runtime_s"], ate0, row["ate_bent_m"])
+        else:
+            log.warning("%s: FAILED: %s", head, row["message"])
+        rows.append({k: row.get(k) for k in CSV_FIELDS})
+    return rows
 
 
 def run_drift_cases(out_dir: str | Path, methods: list[str] | tuple[str, ...] | None = None, seed: int = 0,
@@ -219,70 +296,15 @@ def run_drift_cases(out_dir: str | Path, methods: list[str] | tuple[str, ...] | 
     :class:`~hops_graph.errors.ConfigError` before anything runs.
     """
     root = Path(data_root) if data_root is not None else DATA_ROOT
-    methods = list(methods) if methods is not None else list(BENDING_METHODS)
-    unknown = [m for m in methods if m not in BENDING_METHODS]
-    if unknown:
-        raise ConfigError(f"unknown bending method(s) {', '.join(map(repr, unknown))} "
-                          f"(known: {', '.join(BENDING_METHODS)})")
-    datasets = list(datasets) if datasets is not None else list(DATASETS)
-    bad = [d for d in datasets if d not in DATASETS]
-    if bad:
-        raise ConfigError(f"unknown drift dataset(s) {', '.join(map(repr, bad))} (known: {', '.join(DATASETS)})")
+    methods = _check_known(methods, BENDING_METHODS, "bending method")
+    datasets = _check_known(datasets, DATASETS, "drift dataset")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = DriftRows()
-    total, done = len(datasets) * len(methods), 0
+    progress = [0, len(datasets) * len(methods)]
     log.info("bench: drift cases: %d dataset(s) x %d method(s) into %s", len(datasets), len(methods), out)
     for di, name in enumerate(datasets):
-        rel, loader = DATASETS[name]
-        if not (root / rel).exists():
-            msg = f"{root / rel} is absent"
-            done += len(methods)
-            log.info("bench: drift %d/%d %s: skipped, %s", done, total, name, msg)
-            rows += [_skipped(name, m, msg) for m in methods]
-            continue
-        try:
-            t, p_true = loader(root)
-            if len(t) < 2 or not np.all(np.isfinite(p_true)):
-                raise ValueError("fewer than two finite positions")
-        except Exception as e:  # a damaged data file fails its cases, not the bench
-            msg = f"reading {root / rel}: {type(e).__name__}: {' '.join(str(e).split())[:200]}"
-            done += len(methods)
-            log.warning("bench: drift %d/%d %s: FAILED: %s", done, total, name, msg)
-            for m in methods:
-                row = _skipped(name, m, msg)
-                row["status"] = "failed"
-                rows.append(row)
-            continue
-        p_drift, C, counts = make_case(t, p_true, seed * 1000 + di, imu, control)
-        ate0 = xy_ate(p_drift, p_true)
-        log.info("drift case %s: %d frames (%.1f s), drift ATE %.3f m, %d control points (%d outliers pass the gate)",
-                 name, len(t), t[-1], ate0, counts["n_control"], counts["n_outliers_gated_in"])
-        for m in methods:
-            row = {"dataset": name, "method": m, "n_frames": len(t), "duration_s": float(t[-1]),
-                   "ate_drift_m": ate0, **counts, "message": ""}
-            t0 = time.perf_counter()
-            try:
-                bent = np.asarray(BENDING_METHODS[m](p_drift[:, :2].copy(), C.copy()))
-                row["ate_bent_m"] = xy_ate(bent, p_true)
-                if math.isfinite(row["ate_bent_m"]):
-                    row["status"] = "ok"
-                    row["ate_reduction"] = 1.0 - row["ate_bent_m"] / ate0 if ate0 > 0 else None
-                else:
-                    row.update(status="failed", ate_bent_m=None, ate_reduction=None,
-                               message="the bent path is not finite")
-            except Exception as e:  # one failing method must not stop the others
-                log.debug("drift case %s / %s failed", name, m, exc_info=True)
-                row.update(status="failed", ate_bent_m=None, ate_reduction=None,
-                           message=f"{type(e).__name__}: {' '.join(str(e).split())}")
-            row["runtime_s"] = time.perf_counter() - t0
-            done += 1
-            head = f"bench: drift {done}/{total} {name} / {m}"
-            if row["status"] == "ok":
-                log.info("%s: ok in %.1f s, ATE %.3f -> %.3f m", head, row["runtime_s"], ate0, row["ate_bent_m"])
-            else:
-                log.warning("%s: FAILED: %s", head, row["message"])
-            rows.append({k: row.get(k) for k in CSV_FIELDS})
+        rows += _dataset_rows(name, di, root, methods, seed, imu, control, progress)
     _write(out, rows, seed, imu, control)
     return rows
 

@@ -233,40 +233,15 @@ def run_scaling(out_dir: str | Path, solvers: tuple[str, ...] = ("hps", "hps-vol
 
     solvers = check_solvers(solvers)
     frames = check_frames(frames)
-    if isinstance(repeats, bool) or not isinstance(repeats, int) or not 1 <= repeats <= MAX_REPEATS:
-        raise ConfigError(f"--repeats must be a whole number from 1 to {MAX_REPEATS}, got {repeats!r}")
-    if timeout_s is not None and not (isinstance(timeout_s, (int, float)) and timeout_s > 0):
-        raise ConfigError(f"scaling timeout must be a positive number of seconds, got {timeout_s!r}")
-    if not str(out_dir).strip():
-        raise ConfigError("--out is empty: give the folder to write")
+    _check_runs(repeats, timeout_s, out_dir)
     out = claim_bench_folder(out_dir, force=force, command=command or process_command())
     folders = make_captures(out / "captures", frames, seed)
     rows = ScalingResult()
-    total, done = len(solvers) * len(frames), 0
+    total = len(solvers) * len(frames)
     for solver in solvers:
         for n in frames:
-            row = {"solver": solver, "frames": int(n), "duration_s": n / RATE_HZ, "repeats": repeats, "message": ""}
-            runs = []
-            try:
-                for i in range(repeats):
-                    runs.append(_run_child(folders[n], solver, timeout_s))
-                    log.debug("scaling %s %d frames run %d/%d: %.2f s, peak %.0f MB", solver, n, i + 1, repeats,
-                              runs[-1]["runtime_s"], runs[-1]["peak_rss_kb"] / 1024)
-            except (RuntimeError, subprocess.TimeoutExpired, OSError, ValueError) as e:
-                msg = str(e).splitlines()[0] if str(e) else type(e).__name__
-                if isinstance(e, subprocess.TimeoutExpired):
-                    msg = f"timed out after {timeout_s:g} s"
-                row.update(status="failed", message=msg)
-            if runs and "status" not in row:
-                rt = np.array([r["runtime_s"] for r in runs])
-                peak = np.array([r["peak_rss_kb"] for r in runs]) / 1024.0
-                inc = np.array([max(0, r["peak_rss_kb"] - r["before_rss_kb"]) for r in runs]) / 1024.0
-                med = float(np.median(rt))
-                row.update(status="ok", runtime_s=med, runtime_min_s=float(rt.min()), runtime_max_s=float(rt.max()),
-                           fps=n / med if med > 0 else None, peak_rss_mb=float(np.median(peak)),
-                           solve_rss_increase_mb=float(np.median(inc)))
-            done += 1
-            head = f"scaling: {done}/{total} {solver} at {n} frames"
+            row = _measure(folders[n], solver, n, repeats, timeout_s)
+            head = f"scaling: {len(rows) + 1}/{total} {solver} at {n} frames"
             if row["status"] == "ok":
                 log.info("%s: ok in %.2f s (median of %d), peak %.0f MB", head, row["runtime_s"], repeats,
                          row["peak_rss_mb"])
@@ -279,6 +254,41 @@ def run_scaling(out_dir: str | Path, solvers: tuple[str, ...] = ("hps", "hps-vol
     n_fail = len(rows.failures())
     (log.warning if n_fail else log.info)("scaling: %d points, %d failed; wrote %s", len(rows), n_fail, rows.md_path)
     return rows
+
+
+def _check_runs(repeats, timeout_s, out_dir) -> None:
+    """ConfigError for repeats outside [1, MAX_REPEATS], a timeout that is not positive, an empty ``--out``."""
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or not 1 <= repeats <= MAX_REPEATS:
+        raise ConfigError(f"--repeats must be a whole number from 1 to {MAX_REPEATS}, got {repeats!r}")
+    if timeout_s is not None and not (isinstance(timeout_s, (int, float)) and timeout_s > 0):
+        raise ConfigError(f"scaling timeout must be a positive number of seconds, got {timeout_s!r}")
+    if not str(out_dir).strip():
+        raise ConfigError("--out is empty: give the folder to write")
+
+
+def _measure(capture: Path, solver: str, n: int, repeats: int, timeout_s: float | None) -> dict:
+    """One point: ``repeats`` child runs of ``solver`` on the ``n``-frame capture, as a row with the
+    medians (``status="ok"``) or the first failure's message (``status="failed"``)."""
+    row = {"solver": solver, "frames": int(n), "duration_s": n / RATE_HZ, "repeats": repeats, "message": ""}
+    runs = []
+    try:
+        for i in range(repeats):
+            runs.append(_run_child(capture, solver, timeout_s))
+            log.debug("scaling %s %d frames run %d/%d: %.2f s, peak %.0f MB", solver, n, i + 1, repeats,
+                      runs[-1]["runtime_s"], runs[-1]["peak_rss_kb"] / 1024)
+    except (RuntimeError, subprocess.TimeoutExpired, OSError, ValueError) as e:
+        msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+        if isinstance(e, subprocess.TimeoutExpired):
+            msg = f"timed out after {timeout_s:g} s"
+        return {**row, "status": "failed", "message": msg}
+    rt = np.array([r["runtime_s"] for r in runs])
+    peak = np.array([r["peak_rss_kb"] for r in runs]) / 1024.0
+    inc = np.array([max(0, r["peak_rss_kb"] - r["before_rss_kb"]) for r in runs]) / 1024.0
+    med = float(np.median(rt))
+    row.update(status="ok", runtime_s=med, runtime_min_s=float(rt.min()), runtime_max_s=float(rt.max()),
+               fps=n / med if med > 0 else None, peak_rss_mb=float(np.median(peak)),
+               solve_rss_increase_mb=float(np.median(inc)))
+    return row
 
 
 def _fmt(v, nd=2) -> str:
