@@ -13,12 +13,11 @@ from scipy import stats
 from scipy.spatial.transform import Rotation
 
 from hops_graph.core.capture import ContactInterval, Hinge, ObjectModel, read_capture, write_capture
-from hops_graph.core.geometry import invert_pose, make_pose, rotvec_to_matrix, transform_points
+from hops_graph.core.geometry import interpolate_poses, invert_pose, make_pose, rotvec_to_matrix, transform_points
 from hops_graph.core.kinematics import forward_kinematics
 from hops_graph.sim.config import (CameraConfig, ContactConfig, ImuConfig, ObjectLocConfig, PointsConfig,
                                    SensorConfig)
-from hops_graph.sim.sensors import (imu_drift, interpolate_poses, simulate_camera, simulate_contacts,
-                                    simulate_imu, simulate_sensors)
+from hops_graph.sim.sensors import imu_drift, simulate_camera, simulate_contacts, simulate_imu, simulate_sensors
 from hops_graph.sim.truth import ContactTruth, ObjectTruth, Truth
 from hops_graph.core.skeleton import PELVIS_HEIGHT, default_skeleton
 
@@ -273,7 +272,7 @@ def test_joint_noise_is_small_and_smooth(sim, truth):
 # ----------------------------------------------------------------------------- camera
 def _camera_truth(cap, truth, offset=None):
     off = cap.gt.calib.camera_time_offset if offset is None else offset
-    T_wh = interpolate_poses(truth.t, _head_poses(truth), cap.camera.t + off)
+    T_wh = interpolate_poses(truth.t, _head_poses(truth), cap.camera.t + off, outside="clip")
     return T_wh @ cap.gt.calib.T_head_camera
 
 
@@ -326,7 +325,7 @@ def test_camera_outliers_and_confidences(truth):
         T_true = _camera_truth(cap, truth)
         # frames far from any object: the normal regime
         box = interpolate_poses(truth.t, truth.objects["box"].T_world_object, cap.camera.t
-                                + cap.gt.calib.camera_time_offset)
+                                + cap.gt.calib.camera_time_offset, outside="clip")
         normal = np.linalg.norm(box[:, :3, 3] - T_true[:, :3, 3], axis=1) > 2.0
         assert normal.mean() > 0.5
         err = np.linalg.norm(cap.camera.T_world_camera[:, :3, 3] - T_true[:, :3, 3], axis=1)
@@ -349,7 +348,7 @@ def test_camera_fails_when_the_object_is_close_and_in_view(sim, truth):
     cfg = CameraConfig()
     T_true = _camera_truth(cap, truth)
     box = interpolate_poses(truth.t, truth.objects["box"].T_world_object,
-                            cap.camera.t + cap.gt.calib.camera_time_offset)
+                            cap.camera.t + cap.gt.calib.camera_time_offset, outside="clip")
     # an independent, denser sampling of the surface: a part of the box in view (not a sliver at
     # the border), its nearest point within 0.85 m
     pts = truth.objects["box"].model.sample_points(2000, seed=321)
@@ -392,7 +391,7 @@ def test_object_localizations_only_far_and_in_view(sim, truth):
     assert (loc.confidence[~ok] == 0).all()
     T_cam = _camera_truth(cap, truth)[ok]
     tb = loc.t[ok] + cap.gt.calib.camera_time_offset
-    T_box = interpolate_poses(truth.t, truth.objects["box"].T_world_object, tb)
+    T_box = interpolate_poses(truth.t, truth.objects["box"].T_world_object, tb, outside="clip")
     centre_c = transform_points(invert_pose(T_cam), T_box[:, :3, 3])
     assert (np.linalg.norm(centre_c, axis=1) >= cfg.min_distance_m).all()
     pts = truth.objects["box"].model.sample_points(2000, seed=123)
