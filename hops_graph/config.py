@@ -51,82 +51,102 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
     """Convert ``value`` (from TOML or a CLI string) to the annotated type ``tp``."""
     origin = get_origin(tp)
     if origin is Literal:
-        allowed = get_args(tp)
-        if isinstance(value, str) and value not in allowed:
-            # a CLI value such as "1" for Literal[1, 2]
-            for a in allowed:
-                if str(a) == value:
-                    return a
-        if value not in allowed:
-            raise ConfigError(f"config key '{key}': {_short(value)} is not one of {', '.join(map(repr, allowed))}")
-        return value
+        return _coerce_literal(value, tp, key)
     if origin in (typing.Union, types.UnionType):
-        args = get_args(tp)
-        if value is None or (isinstance(value, str) and value.lower() in ("none", "null")):
-            if type(None) in args:
-                return None
-        errors = []
-        for a in args:
-            if a is type(None):
-                continue
-            try:
-                return _coerce(value, a, key)
-            except ConfigError as e:
-                errors.append(str(e))
-        raise ConfigError(f"config key '{key}': {_short(value)} fits none of {tp}")
+        return _coerce_union(value, tp, key)
     if origin in (tuple, list):
-        if isinstance(value, str):
-            s = value.strip()
-            if s.startswith("["):
-                try:
-                    value = json.loads(s)
-                except json.JSONDecodeError as e:
-                    raise ConfigError(f"config key '{key}': cannot parse {_short(value)} as a list: {e}") from None
-            else:
-                value = [p for p in (x.strip() for x in s.split(",")) if p]
-        if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"config key '{key}': expected a list, got {_short(value)}")
-        args = get_args(tp)
-        if origin is tuple and len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_coerce(v, args[0], key) for v in value)
-        if origin is tuple and args:
-            if len(args) != len(value):
-                raise ConfigError(f"config key '{key}': expected {len(args)} values, got {len(value)}")
-            return tuple(_coerce(v, a, key) for v, a in zip(value, args))
-        inner = args[0] if args else Any
-        return [_coerce(v, inner, key) for v in value]
-    if tp is bool:
-        if isinstance(value, bool):
-            return value
-        if isinstance(value, str) and value.lower() in ("true", "1", "yes", "on"):
-            return True
-        if isinstance(value, str) and value.lower() in ("false", "0", "no", "off"):
-            return False
-        raise ConfigError(f"config key '{key}': expected true or false, got {_short(value)}")
-    if tp is int:
-        if isinstance(value, bool):
-            raise ConfigError(f"config key '{key}': expected an integer, got {_short(value)}")
-        try:
-            if isinstance(value, float) and not value.is_integer():
-                raise ValueError
-            return int(value)
-        except (TypeError, ValueError, OverflowError):
-            raise ConfigError(f"config key '{key}': expected an integer, got {_short(value)}") from None
-    if tp is float:
-        if isinstance(value, bool):
-            raise ConfigError(f"config key '{key}': expected a number, got {_short(value)}")
-        try:
-            x = float(value)
-        except (TypeError, ValueError, OverflowError):
-            raise ConfigError(f"config key '{key}': expected a number, got {_short(value)}") from None
-        if not math.isfinite(x):
-            raise ConfigError(f"config key '{key}': expected a finite number, got {_short(value)}")
-        return x
-    if tp is str:
-        return str(value)
-    if tp is Path:
-        return Path(value)
+        return _coerce_sequence(value, tp, origin, key)
+    scalar = _SCALARS.get(tp)
+    return scalar(value, key) if scalar is not None else value
+
+
+def _coerce_literal(value: Any, tp: Any, key: str) -> Any:
+    allowed = get_args(tp)
+    if isinstance(value, str) and value not in allowed:
+        # a CLI value such as "1" for Literal[1, 2]
+        for a in allowed:
+            if str(a) == value:
+                return a
+    if value not in allowed:
+        raise ConfigError(f"config key '{key}': {_short(value)} is not one of {', '.join(map(repr, allowed))}")
     return value
+
+
+def _coerce_union(value: Any, tp: Any, key: str) -> Any:
+    """The first member of ``tp`` that takes ``value`` (None, "none" and "null" for an optional)."""
+    args = get_args(tp)
+    if value is None or (isinstance(value, str) and value.lower() in ("none", "null")):
+        if type(None) in args:
+            return None
+    for a in args:
+        if a is type(None):
+            continue
+        try:
+            return _coerce(value, a, key)
+        except ConfigError:
+            continue
+    raise ConfigError(f"config key '{key}': {_short(value)} fits none of {tp}")
+
+
+def _coerce_sequence(value: Any, tp: Any, origin: Any, key: str) -> Any:
+    """A list or tuple from TOML, a JSON list or comma-separated values, each item coerced."""
+    if isinstance(value, str):
+        s = value.strip()
+        if s.startswith("["):
+            try:
+                value = json.loads(s)
+            except json.JSONDecodeError as e:
+                raise ConfigError(f"config key '{key}': cannot parse {_short(value)} as a list: {e}") from None
+        else:
+            value = [p for p in (x.strip() for x in s.split(",")) if p]
+    if not isinstance(value, (list, tuple)):
+        raise ConfigError(f"config key '{key}': expected a list, got {_short(value)}")
+    args = get_args(tp)
+    if origin is tuple and len(args) == 2 and args[1] is Ellipsis:
+        return tuple(_coerce(v, args[0], key) for v in value)
+    if origin is tuple and args:
+        if len(args) != len(value):
+            raise ConfigError(f"config key '{key}': expected {len(args)} values, got {len(value)}")
+        return tuple(_coerce(v, a, key) for v, a in zip(value, args))
+    inner = args[0] if args else Any
+    return [_coerce(v, inner, key) for v in value]
+
+
+def _coerce_bool(value: Any, key: str) -> bool:
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, str) and value.lower() in ("true", "1", "yes", "on"):
+        return True
+    if isinstance(value, str) and value.lower() in ("false", "0", "no", "off"):
+        return False
+    raise ConfigError(f"config key '{key}': expected true or false, got {_short(value)}")
+
+
+def _coerce_int(value: Any, key: str) -> int:
+    if isinstance(value, bool):
+        raise ConfigError(f"config key '{key}': expected an integer, got {_short(value)}")
+    try:
+        if isinstance(value, float) and not value.is_integer():
+            raise ValueError
+        return int(value)
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(f"config key '{key}': expected an integer, got {_short(value)}") from None
+
+
+def _coerce_float(value: Any, key: str) -> float:
+    if isinstance(value, bool):
+        raise ConfigError(f"config key '{key}': expected a number, got {_short(value)}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(f"config key '{key}': expected a number, got {_short(value)}") from None
+    if not math.isfinite(x):
+        raise ConfigError(f"config key '{key}': expected a finite number, got {_short(value)}")
+    return x
+
+
+_SCALARS = {bool: _coerce_bool, int: _coerce_int, float: _coerce_float,
+            str: lambda value, key: str(value), Path: lambda value, key: Path(value)}
 
 
 def merge(cfg: Any, updates: dict, prefix: str = "") -> Any:

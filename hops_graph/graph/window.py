@@ -40,12 +40,13 @@ import numpy as np
 from ..core.capture import Capture
 from .batch import assemble, calibration_stats, family_errors, family_graphs, prepare, solver_stage
 from .config import GraphConfig
-from .keys import CONTACT_POINT, HEAD, OBJECT, REST, ROOT, letter
+from .keys import HEAD, ROOT, letter
 from .keys import read as read_key
 from .camera import camera_factors, gated_inside
 from .problem import Problem
 from .lm import LMConfig
 from .smoother import FixedLagSmoother
+from .window_setup import Initializer, last_use, own_keys
 from ..result import SolveResult
 from ..stats import RegistrationInfo, SolveStats
 from ..solvers import Solver
@@ -76,61 +77,6 @@ class ObjectEstimate:
     frame: int
     t: float
     T_world_object: np.ndarray
-
-
-class _Initializer:
-    """Causal initial values for the variables a stream step introduces."""
-
-    def __init__(self, p: Problem, smoother: FixedLagSmoother, factors):
-        self.p = p
-        self.s = smoother
-        self.contact_of = {}
-        for f in factors:
-            if f.family == "contact":
-                keys = [int(k) for k in f.factor.keys()]
-                self.contact_of.setdefault(keys[2], keys)
-        self.kindex = {}
-        for k in range(len(p.kf)):
-            self.kindex[int(p.root_keys[k])] = k
-            self.kindex[int(p.head_keys[k])] = k
-
-    def _known(self, key: int, new: dict):
-        if key in new:
-            return new[key]
-        if key in self.s.final or self.s.values.exists(key):
-            return self.s.estimate(key)
-        return None
-
-    def value(self, key: int, new: dict):
-        import gtsam
-
-        p = self.p
-        c = letter(key)
-        var = p.variables[key].value
-        if c == ROOT:
-            k = self.kindex[key]
-            prev = self._known(int(p.root_keys[k - 1]), new) if k > 0 else None
-            if prev is not None:
-                return prev.compose(gtsam.Pose3(np.linalg.solve(p.Tz_root[p.kf[k - 1]], p.Tz_root[p.kf[k]])))
-        elif c == HEAD:
-            k = self.kindex[key]
-            root = self._known(int(p.root_keys[k]), new)
-            if root is not None:
-                return root.compose(gtsam.Pose3(np.linalg.solve(p.Tz_root[p.kf[k]], p.Tz_head[p.kf[k]])))
-        elif c in (OBJECT, REST):
-            for keys in p.object_keys.values():
-                idx = np.flatnonzero(keys == key)
-                if len(idx) and idx[0] > 0 and keys[idx[0] - 1] != key:
-                    prev = self._known(int(keys[idx[0] - 1]), new)
-                    if prev is not None:
-                        return prev
-        elif c == CONTACT_POINT and key in self.contact_of:
-            kr, ko = self.contact_of[key][:2]
-            R, O = self._known(kr, new), self._known(ko, new)
-            if R is not None and O is not None:
-                h = p.variables[kr].value.transformTo(p.variables[ko].value.transformFrom(var))
-                return np.asarray(O.transformTo(R.transformFrom(h)), np.float64)
-        return var
 
 
 class WindowStream:
@@ -167,173 +113,167 @@ def stream(p: Problem, factors, cfg: GraphConfig,
 
 
 def _run(run: WindowStream) -> Iterator[KeyframeEstimate | ObjectEstimate]:
-    """The body of :func:`stream` (one long loop: the warm-up, the camera's arrival by the current
-    time offset and the emission are steps of the same time walk, kept together to read in order)."""
-    p, factors, cfg = run.p, run.factors, run.cfg
-    wc = cfg.window
-    cam = p.capture.camera
-    cam_order = np.flatnonzero(cam.gated(cfg.camera.gate))
-    cam_order = cam_order[np.argsort(cam.t[cam_order], kind="stable")]
-    cam_ptr = 0
-    cam_ids: dict[int, int] = {}  # camera frame -> factor id in the window
-    order = np.argsort([f.time for f in factors], kind="stable")
-    factors = [factors[i] for i in order]
-    ftimes = np.array([f.time for f in factors])
-    last_use: dict[int, float] = {}
-    for f in factors:
-        for key in f.factor.keys():
-            last_use[int(key)] = max(last_use.get(int(key), -np.inf), f.time)
-    for key in (p.key_head_camera, p.key_offset):
-        last_use[key] = np.inf
-    _hold_interactions(p, factors, last_use, wc)
-    sm = run.smoother = FixedLagSmoother(wc.lag_s, replace_lm(cfg.lm, wc.iterations), last_use)
-    init = _Initializer(p, sm, factors)
-    K = len(p.kf)
-    own = _own_keys(p)
-    emitted = np.zeros(K, bool)
-    nxt = 0
-    warmed = False
-    warm_at = warm_sigma = None
-    known: set[int] = set()
-    lo = 0
-    next_update = float(p.kt[0]) + wc.update_s
+    """The body of :func:`stream`: the time walk of :class:`_Walk`, its figures into ``run.stats``."""
+    walk = _Walk(run)
+    yield from walk.walk()
+    run.stats = walk.figures()
 
-    def emit(k: int) -> KeyframeEstimate:
+
+class _Walk:
+    """One walk over the keyframes in time order (the state of :func:`stream`): each keyframe's
+    factors and the camera localizations its time reaches (by the current time offset) are fed,
+    every ``update_s`` the window is updated (during the warm-up without marginalizing, until the
+    calibration is known, :meth:`_warm_up`), and what has left the window is emitted."""
+
+    def __init__(self, run: WindowStream):
+        p, factors, cfg = run.p, run.factors, run.cfg
+        self.p, self.cfg, self.wc = p, cfg, cfg.window
+        cam = self.cam = p.capture.camera
+        cam_order = np.flatnonzero(cam.gated(cfg.camera.gate))
+        self.cam_order = cam_order[np.argsort(cam.t[cam_order], kind="stable")]
+        self.cam_ptr = 0
+        self.cam_ids: dict[int, int] = {}  # camera frame -> factor id in the window
+        order = np.argsort([f.time for f in factors], kind="stable")
+        self.factors = [factors[i] for i in order]
+        self.ftimes = np.array([f.time for f in self.factors])
+        self.sm = run.smoother = FixedLagSmoother(self.wc.lag_s, replace_lm(cfg.lm, self.wc.iterations),
+                                                  last_use(p, self.factors, self.wc))
+        self.init = Initializer(p, self.sm, self.factors)
+        self.K = len(p.kf)
+        self.own = own_keys(p)
+        self.emitted = np.zeros(self.K, bool)
+        self.nxt = 0
+        self.warmed = False
+        self.warm_at = self.warm_sigma = None
+        self.known: set[int] = set()
+        self.lo = 0
+        self.next_update = float(p.kt[0]) + self.wc.update_s
+        self.obj_next = {name: 0 for name in p.object_keys}
+        self.t_span = max(float(p.kt[-1] - p.kt[0]), 1e-9)
+        self.next_report = 0.1
+        self.t_wall = time.perf_counter()
+        log.info("graph-window: streaming %d keyframes over %.1f s, a window of %g s updated every %g s",
+                 self.K, self.t_span, self.wc.lag_s, self.wc.update_s)
+
+    def emit(self, k: int) -> KeyframeEstimate:
+        p, sm = self.p, self.sm
         offs = {ik: (np.asarray(sm.estimate(int(keys[k]))) if keys[k] >= 0 else np.zeros(3))
                 for ik, keys in p.offset_keys.items()}
-        emitted[k] = True
+        self.emitted[k] = True
         return KeyframeEstimate(k, int(p.kf[k]), float(p.kt[k]), sm.estimate(int(p.root_keys[k])).matrix(), offs)
 
-    obj_next = {name: 0 for name in p.object_keys}
-
-    def guarded(stage: str, fn, *args, **kw):
+    def guarded(self, stage: str, fn, *args, **kw):
         """``fn`` with GTSAM failures turned into a SolverError naming the stage (logged at DEBUG)."""
-        with solver_stage("graph-window", stage, p, level=logging.DEBUG):
+        with solver_stage("graph-window", stage, self.p, level=logging.DEBUG):
             return fn(*args, **kw)
 
-    t_span = max(float(p.kt[-1] - p.kt[0]), 1e-9)
-    next_report = 0.1
-    t_wall = time.perf_counter()
-    log.info("graph-window: streaming %d keyframes over %.1f s, a window of %g s updated every %g s", K, t_span,
-             wc.lag_s, wc.update_s)
-
-    def objects_ready(final_only: bool = True):
+    def objects_ready(self, final_only: bool = True) -> Iterator[ObjectEstimate]:
+        p, K = self.p, self.K
         for name, keys in p.object_keys.items():
-            while obj_next[name] < K and (not final_only or int(keys[obj_next[name]]) in sm.final):
-                k = obj_next[name]
-                obj_next[name] += 1
-                yield ObjectEstimate(name, k, int(p.kf[k]), float(p.kt[k]), sm.estimate(int(keys[k])).matrix())
+            while self.obj_next[name] < K and (not final_only or int(keys[self.obj_next[name]]) in self.sm.final):
+                k = self.obj_next[name]
+                self.obj_next[name] += 1
+                yield ObjectEstimate(name, k, int(p.kf[k]), float(p.kt[k]), self.sm.estimate(int(keys[k])).matrix())
 
-    def tau_now() -> float:
-        return float(sm.estimate(p.key_offset)[0]) if p.key_offset in known else float(p.reg.camera_time_offset_s)
+    def tau_now(self) -> float:
+        p = self.p
+        return float(self.sm.estimate(p.key_offset)[0]) if p.key_offset in self.known \
+            else float(p.reg.camera_time_offset_s)
 
-    def feed(batch, t):
+    def feed(self, batch, t: float) -> None:
         new: dict[int, object] = {}
-        fresh = sorted({int(q) for f in batch for q in f.factor.keys()} - known,
+        fresh = sorted({int(q) for f in batch for q in f.factor.keys()} - self.known,
                        key=lambda q: {ROOT: 0, HEAD: 1}.get(letter(q), 2))
         for q in fresh:
-            new[q] = init.value(q, new)
-        known.update(fresh)
-        ids = sm.add([f.factor for f in batch], new, t)
+            new[q] = self.init.value(q, new)
+        self.known.update(fresh)
+        ids = self.sm.add([f.factor for f in batch], new, t)
         for f, i in zip(batch, ids):
             if f.family == "camera":
-                cam_ids[f.frame] = i
+                self.cam_ids[f.frame] = i
 
-    for k in range(K):
-        t = float(p.kt[k])
-        hi = int(np.searchsorted(ftimes, t, side="right"))
-        batch = factors[lo:hi]
-        lo = hi
-        feed(batch, t)
-        tau = tau_now()
-        end = cam_ptr
-        while end < len(cam_order) and cam.t[cam_order[end]] + tau <= t:
+    def _feed_until(self, t: float) -> None:
+        """The factors up to ``t``, then the localizations whose time plus the offset reached it."""
+        hi = int(np.searchsorted(self.ftimes, t, side="right"))
+        batch = self.factors[self.lo:hi]
+        self.lo = hi
+        self.feed(batch, t)
+        tau = self.tau_now()
+        cam, order = self.cam, self.cam_order
+        end = self.cam_ptr
+        while end < len(order) and cam.t[order[end]] + tau <= t:
             end += 1
-        if end > cam_ptr:
-            feed(camera_factors(p, tau, cfg.camera.kernel, frames=cam_order[cam_ptr:end]), t)
-            cam_ptr = end
-        if t >= next_update or k == K - 1:
-            next_update = t + wc.update_s
-            if k < K - 1:
-                if (t - float(p.kt[0])) / t_span >= next_report:
-                    log.info("graph-window: %.0f%% (t=%.1f s of %.1f s), %d updates, %d LM iterations, %.1f s",
-                             100 * (t - float(p.kt[0])) / t_span, t - float(p.kt[0]), t_span,
-                             len(sm.update_times), sm.iterations, time.perf_counter() - t_wall)
-                    next_report = np.floor((t - float(p.kt[0])) / t_span * 10 + 1) / 10
-                if not warmed:
-                    guarded(f"window update at t={t:.2f} s (warm-up)", sm.update, t, marginalize=False)
-                    elapsed = t - float(p.kt[0])
-                    if elapsed >= wc.warmup_min_s:
-                        cov = sm.covariances([p.key_offset, p.key_head_camera])
-                        sigma = (float(np.sqrt(cov[0][0, 0])), float(np.sqrt(np.linalg.eigvalsh(cov[1][3:, 3:]).max()))) \
-                            if cov is not None else (np.inf, np.inf)
-                        if (sigma[0] <= wc.warmup_offset_sigma_s and sigma[1] <= wc.warmup_head_camera_sigma_m) \
-                                or elapsed >= wc.warmup_max_s:
-                            log.info("graph-window: calibrated after %.1f s (time offset sigma %.4f s, X^IC "
-                                     "translation sigma %.4f m)", elapsed, *sigma)
-                            # the localizations so far again at the calibrated offset, one solve to
-                            # convergence, then the stream
-                            frames = np.array(sorted(cam_ids))
-                            sm.remove([cam_ids.pop(int(j)) for j in frames])
-                            feed(camera_factors(p, tau_now(), cfg.camera.kernel, frames=frames), t)
-                            guarded(f"calibration solve at the end of the warm-up (t={t:.2f} s)", sm.update, t,
-                                    lm=cfg.lm)
-                            warmed = True
-                            warm_at, warm_sigma = elapsed, sigma
-                else:
-                    guarded(f"window update at t={t:.2f} s", sm.update, t)
-                while nxt < K and all(q in sm.final for q in own[nxt]):
-                    yield emit(nxt)
-                    nxt += 1
-                yield from objects_ready()
-    guarded(f"final window solve (t={float(p.kt[-1]):.2f} s)", sm.flush)
-    log.info("graph-window: 100%% (t=%.1f s of %.1f s), %d updates, %d LM iterations, %.1f s", t_span, t_span,
-             len(sm.update_times), sm.iterations, time.perf_counter() - t_wall)
-    for k in np.flatnonzero(~emitted):
-        yield emit(int(k))
-    yield from objects_ready(final_only=False)
-    ut = np.array(sm.update_times) if sm.update_times else np.zeros(1)
-    run.stats = {"updates": len(sm.update_times), "update_ms_mean": float(1e3 * ut.mean()),
-                 "update_ms_max": float(1e3 * ut.max()), "iterations": sm.iterations,
-                 "window_factors_end": len(sm.factors), "warmup_s": warm_at, "warmup_sigmas": warm_sigma}
+        if end > self.cam_ptr:
+            self.feed(camera_factors(self.p, tau, self.cfg.camera.kernel, frames=order[self.cam_ptr:end]), t)
+            self.cam_ptr = end
 
+    def _report(self, t: float) -> None:
+        done = (t - float(self.p.kt[0])) / self.t_span
+        if done >= self.next_report:
+            log.info("graph-window: %.0f%% (t=%.1f s of %.1f s), %d updates, %d LM iterations, %.1f s",
+                     100 * done, t - float(self.p.kt[0]), self.t_span,
+                     len(self.sm.update_times), self.sm.iterations, time.perf_counter() - self.t_wall)
+            self.next_report = np.floor(done * 10 + 1) / 10
 
-def _own_keys(p: Problem) -> list[list[int]]:
-    """Per keyframe, the body's variables that belong to it alone (root, head, hand offsets): its
-    body estimate is emitted once all of them have left the window."""
-    own = [[int(p.root_keys[k]), int(p.head_keys[k])] for k in range(len(p.kf))]
-    for keys in p.offset_keys.values():
-        for k in np.flatnonzero(keys >= 0):
-            own[k].append(int(keys[k]))
-    return own
+    def _warm_up(self, t: float) -> None:
+        """A warm-up update (nothing marginalized); once the time offset and X^IC's translation
+        are known (or the warm-up is at its longest), the localizations so far again at the
+        calibrated offset and one solve to convergence, then the stream."""
+        p, sm, wc = self.p, self.sm, self.wc
+        self.guarded(f"window update at t={t:.2f} s (warm-up)", sm.update, t, marginalize=False)
+        elapsed = t - float(p.kt[0])
+        if elapsed < wc.warmup_min_s:
+            return
+        cov = sm.covariances([p.key_offset, p.key_head_camera])
+        sigma = (float(np.sqrt(cov[0][0, 0])), float(np.sqrt(np.linalg.eigvalsh(cov[1][3:, 3:]).max()))) \
+            if cov is not None else (np.inf, np.inf)
+        if (sigma[0] <= wc.warmup_offset_sigma_s and sigma[1] <= wc.warmup_head_camera_sigma_m) \
+                or elapsed >= wc.warmup_max_s:
+            log.info("graph-window: calibrated after %.1f s (time offset sigma %.4f s, X^IC "
+                     "translation sigma %.4f m)", elapsed, *sigma)
+            frames = np.array(sorted(self.cam_ids))
+            sm.remove([self.cam_ids.pop(int(j)) for j in frames])
+            self.feed(camera_factors(p, self.tau_now(), self.cfg.camera.kernel, frames=frames), t)
+            self.guarded(f"calibration solve at the end of the warm-up (t={t:.2f} s)", sm.update, t,
+                         lm=self.cfg.lm)
+            self.warmed = True
+            self.warm_at, self.warm_sigma = elapsed, sigma
 
+    def _update(self, t: float) -> Iterator[KeyframeEstimate | ObjectEstimate]:
+        """One window update at ``t``, then every estimate that has left the window."""
+        self._report(t)
+        if not self.warmed:
+            self._warm_up(t)
+        else:
+            self.guarded(f"window update at t={t:.2f} s", self.sm.update, t)
+        while self.nxt < self.K and all(q in self.sm.final for q in self.own[self.nxt]):
+            yield self.emit(self.nxt)
+            self.nxt += 1
+        yield from self.objects_ready()
 
-def _hold_interactions(p: Problem, factors, last_use: dict[int, float], wc) -> None:
-    """Keep the keyframes of an interaction in the window until the object has been seen at rest
-    after it (its first anchor plus ``anchor_wait_s``), at most ``interaction_max_lag_s`` after
-    the interaction's end: while the object is unseen only that anchor can tell where it went."""
-    anchor_times: dict[int, list[float]] = {}
-    for f in factors:
-        if f.family == "anchor":
-            anchor_times.setdefault(int(f.factor.keys()[0]), []).append(f.time)
-    t = p.capture.body.t
-    for name, eps in p.episodes.items():
-        keys = p.object_keys[name]
-        for ep in eps:
-            t_end = float(t[ep.e])
-            k_end = int(np.searchsorted(p.kf, ep.e))
-            after = [x for x in anchor_times.get(int(keys[k_end]), []) if x >= t_end]
-            if not after:
-                continue
-            hold = min(min(after) + wc.anchor_wait_s, t_end + wc.interaction_max_lag_s)
-            inside = np.flatnonzero((p.kf >= ep.s) & (p.kf <= ep.e))
-            held = {int(p.root_keys[k]) for k in inside} | {int(p.head_keys[k]) for k in inside}
-            held |= {int(keys[k]) for k in inside if keys[k] != keys[k_end] and keys[k] != keys[inside[0]]}
-            for ik, dk in p.offset_keys.items():
-                held |= {int(dk[k]) for k in inside if dk[k] >= 0}
-            for q in held:
-                if q in last_use:
-                    last_use[q] = max(last_use[q], hold)
+    def walk(self) -> Iterator[KeyframeEstimate | ObjectEstimate]:
+        p, K, sm = self.p, self.K, self.sm
+        for k in range(K):
+            t = float(p.kt[k])
+            self._feed_until(t)
+            if t >= self.next_update or k == K - 1:
+                self.next_update = t + self.wc.update_s
+                if k < K - 1:
+                    yield from self._update(t)
+        self.guarded(f"final window solve (t={float(p.kt[-1]):.2f} s)", sm.flush)
+        log.info("graph-window: 100%% (t=%.1f s of %.1f s), %d updates, %d LM iterations, %.1f s", self.t_span,
+                 self.t_span, len(sm.update_times), sm.iterations, time.perf_counter() - self.t_wall)
+        for k in np.flatnonzero(~self.emitted):
+            yield self.emit(int(k))
+        yield from self.objects_ready(final_only=False)
+
+    def figures(self) -> dict:
+        """Updates, update times (ms), LM iterations, factors left, the warm-up's length and sigmas."""
+        sm = self.sm
+        ut = np.array(sm.update_times) if sm.update_times else np.zeros(1)
+        return {"updates": len(sm.update_times), "update_ms_mean": float(1e3 * ut.mean()),
+                "update_ms_max": float(1e3 * ut.max()), "iterations": sm.iterations,
+                "window_factors_end": len(sm.factors), "warmup_s": self.warm_at, "warmup_sigmas": self.warm_sigma}
 
 
 def replace_lm(lm: LMConfig, iterations: int) -> LMConfig:

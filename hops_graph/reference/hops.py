@@ -40,15 +40,14 @@ from ..result import SolveResult
 from ..stats import RegistrationInfo, SolveStats
 from ..solvers import Solver
 from .anchors import Anchor, object_anchors
-# the settings and the small steps live in .config and .steps; re-exported here, where the
-# tests, the graph and older callers import them
-from .config import CONVERGED_HEAD_TAPE, CONVERGED_TAPE, HopsConfig, RelocationConfig  # noqa: F401
+# the settings and the small steps live in .config and .steps
+from .config import HopsConfig
 from .pose_bend import PoseBendConfig, run_pose_bend
 from .registration import RegistrationResult, register
-from .steps import (_bend, apply_xy_correction, arm_chain_joints, body_in_world,  # noqa: F401
+from .steps import (_bend, apply_xy_correction, arm_chain_joints, body_in_world,
                     camera_head_controls, fk, interpolate_poses_linear, interval_frames,
                     project_on_hinge_circle, relocate_hands, spread_offset)
-from .tape import BendResult, TapeConfig  # noqa: F401
+from .tape import BendResult
 from .tracking import track_object
 
 log = logging.getLogger(__name__)
