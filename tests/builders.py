@@ -7,13 +7,16 @@ Imported as ``from builders import ...``: the tests find it as they find ``conft
   it (indent, offsets and channel names as given); :data:`HANDS_BVH_HEAD` is the four-joint
   skeleton (Hips, Head, LeftHand, RightHand) up to ``MOTION``; :func:`bvh` writes it with ``n``
   frames, :func:`deep_bvh` a chain nested ``n`` deep.
-- Foreign-format sources: :func:`aria_csv`, :func:`tum`, :func:`hps_pickle`, :func:`amass`.
+- Foreign-format sources: :func:`aria_csv`, :func:`tum`, :func:`hps_pickle`, :func:`amass`; a gzip
+  bomb :func:`points_gz_bomb`; raw ``.npy`` bytes :func:`npy` and :func:`npy_header`.
 - Edits of a capture folder: :func:`load_npz`, :func:`rewrite_npz`, :func:`edit_json`.
 - A solver that always raises, for the bench tests: :data:`FAILING_SOLVER` and
   :func:`failing_solver_registered`.
 """
 from __future__ import annotations
 
+import gzip
+import io
 import json
 import pickle
 from contextlib import contextmanager
@@ -131,6 +134,32 @@ def amass(path: Path, n: int = 20, **over) -> Path:
     d.update(over)
     np.savez(path, **d)
     return path
+
+
+def points_gz_bomb(path: Path) -> Path:
+    """An Aria ``global_points.csv.gz`` of ~1 MB that unpacks to 1 GB: the header, then 100 gzip
+    members of 10 MB of one row each."""
+    line = b"1,g,0.1,0.2,0.3,0.01,0.01\n"
+    member = gzip.compress(line * (10 * 1024**2 // len(line)), compresslevel=9)
+    with open(path, "wb") as f:
+        f.write(gzip.compress(b"uid,graph_uid,px_world,py_world,pz_world,inv_dist_std,dist_std\n"))
+        for _ in range(100):
+            f.write(member)
+    return path
+
+
+def npy(a: np.ndarray) -> bytes:
+    """The bytes of ``a`` as a ``.npy`` file."""
+    b = io.BytesIO()
+    np.save(b, a)
+    return b.getvalue()
+
+
+def npy_header(shape, descr="<f8") -> bytes:
+    """A ``.npy`` header (format 1.0) claiming ``shape`` and ``descr``, without the data."""
+    b = io.BytesIO()
+    np.lib.format.write_array_header_1_0(b, {"descr": descr, "fortran_order": False, "shape": shape})
+    return b.getvalue()
 
 
 # ----------------------------------------------------------------------------- capture-folder edits

@@ -10,9 +10,7 @@ from __future__ import annotations
 
 import gzip
 import json
-import os
 import pickle
-import resource
 import subprocess
 import sys
 import textwrap
@@ -88,18 +86,13 @@ def _bomb_files(d: Path) -> dict[str, list[str]]:
     # 5. a gzip CSV of ~1 MB that unpacks to 1 GB (gzip members concatenated)
     mps = d / "mps"
     mps.mkdir()
-    line = b"1,g,0.1,0.2,0.3,0.01,0.01\n"
-    member = gzip.compress(line * (10 * 1024**2 // len(line)), compresslevel=9)
-    with open(mps / "global_points.csv.gz", "wb") as f:
-        f.write(gzip.compress(b"uid,graph_uid,px_world,py_world,pz_world,inv_dist_std,dist_std\n"))
-        for _ in range(100):
-            f.write(member)
+    B.points_gz_bomb(mps / "global_points.csv.gz")
     # 6. an npz whose poses header claims (10^9, 72) float64 (576 GB)
     with zipfile.ZipFile(d / "huge.npz", "w") as z:
-        hdr = io_header((10**9, 72))
+        hdr = B.npy_header((10**9, 72))
         z.writestr("poses.npy", hdr + b"\0" * 64)
-        z.writestr("trans.npy", _npy(np.zeros((1, 3))))
-        z.writestr("mocap_framerate.npy", _npy(np.array(60.0)))
+        z.writestr("trans.npy", B.npy(np.zeros((1, 3))))
+        z.writestr("mocap_framerate.npy", B.npy(np.array(60.0)))
     out = str(d / "cap")
     return {
         "shared": ["import", "hps", str(d / "shared.pkl"), "--out", out],
@@ -110,22 +103,6 @@ def _bomb_files(d: Path) -> dict[str, list[str]]:
                  "--out", out],
         "npz": ["import", "amass", str(d / "huge.npz"), "--out", out],
     }
-
-
-def _npy(a: np.ndarray) -> bytes:
-    import io
-
-    b = io.BytesIO()
-    np.save(b, a)
-    return b.getvalue()
-
-
-def io_header(shape) -> bytes:
-    import io
-
-    b = io.BytesIO()
-    np.lib.format.write_array_header_1_0(b, {"descr": "<f8", "fortran_order": False, "shape": shape})
-    return b.getvalue()
 
 
 def test_bombs_are_refused_under_a_memory_limit(tmp_path):
@@ -356,7 +333,7 @@ def test_absurd_smpl_values_name_the_key_and_frame(tmp_path):
         imp.read_amass(B.amass(tmp_path / "a.npz", n=10, poses=np.zeros((10, 72), complex)))
     with zipfile.ZipFile(tmp_path / "raw.npz", "w") as z:  # a member stored as raw bytes
         z.writestr("poses", b"\0" * 64)
-        z.writestr("trans.npy", _npy(np.zeros((1, 3))))
+        z.writestr("trans.npy", B.npy(np.zeros((1, 3))))
     with pytest.raises(CaptureError, match=r"raw\.npz: key .poses.: member .poses. is stored as raw bytes, not as a \.npy array"):
         imp.read_amass(tmp_path / "raw.npz")
     tum = tmp_path / "far.txt"

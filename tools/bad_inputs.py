@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import gzip
-import io
 import json
 import os
 import pickle
@@ -52,7 +51,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))  # conftest.make_tiny_capture, builders
 
-from builders import amass, aria_csv, bvh, deep_bvh, edit_json, hps_pickle, load_npz, rewrite_npz, tum  # noqa: E402
+from builders import (amass, aria_csv, bvh, deep_bvh, edit_json, hps_pickle, load_npz, npy, npy_header,  # noqa: E402
+                      points_gz_bomb, rewrite_npz, tum)
 
 #: File that marks a work folder as this script's (only such a folder is emptied).
 MARKER = ".bad_inputs-work"
@@ -230,18 +230,6 @@ def judge(o: Outcome, before: dict[Path, bytes | None]) -> None:
 
 
 # ----------------------------------------------------------------------------- source builders
-def npy(a: np.ndarray) -> bytes:
-    b = io.BytesIO()
-    np.save(b, a)
-    return b.getvalue()
-
-
-def npy_header(shape, descr="<f8") -> bytes:
-    b = io.BytesIO()
-    np.lib.format.write_array_header_1_0(b, {"descr": descr, "fortran_order": False, "shape": shape})
-    return b.getvalue()
-
-
 def plant(folder: Path, name: str = "notes.txt") -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     f = folder / name
@@ -509,12 +497,7 @@ def build_cases(work: Path, heavy: bool) -> list[Case]:
     mps = d / "mps"
     mps.mkdir()
     aria_csv(mps / "closed_loop_trajectory.csv")
-    line = b"1,g,0.1,0.2,0.3,0.01,0.01\n"
-    member = gzip.compress(line * (10 * 1024**2 // len(line)), compresslevel=9)
-    with open(mps / "global_points.csv.gz", "wb") as fp:
-        fp.write(gzip.compress(b"uid,graph_uid,px_world,py_world,pz_world,inv_dist_std,dist_std\n"))
-        for _ in range(100):
-            fp.write(member)
+    points_gz_bomb(mps / "global_points.csv.gz")
     size_kb = (mps / "global_points.csv.gz").stat().st_size // 1024
     add(Case(f"bomb: {size_kb} KB global_points.csv.gz unpacking to 1 GB (Aria)",
              ["import", "aria", str(mps), "--body", str(body_bvh), "--opt", "scale=0.01", "--out", str(d / "cap2")],
