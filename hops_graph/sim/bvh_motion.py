@@ -44,7 +44,7 @@ from ..errors import ConfigError
 from ..io.bvh import read_bvh
 from ..limits import MAX_SIM_DURATION_S
 from .bvh_crate import CRATE_DEPTH, choose_contact, design_crate, target_reach
-from .motion import ease, smootherstep
+from .motion import ease, smootherstep, smootherstep_integral
 from .clearance import ClearanceMap
 from .scene import default_flat, room_points
 from .truth import ContactTruth, ObjectTruth, Truth, check_contacts
@@ -72,15 +72,10 @@ def warp_times(duration: float, rate_hz: float, ramp_s: float = RAMP_S) -> np.nd
     n = int(np.floor(total * rate_hz + 1e-9)) + 1
     tau = np.arange(n) / rate_hz
     tau = tau * (total / tau[-1]) if n > 1 else tau  # end exactly at the clip's end
-    up = W * (_ss_integral(tau / W) if W > 0 else np.zeros(n))
-    down = duration - W * (_ss_integral((total - tau) / W) if W > 0 else np.zeros(n))
+    up = W * (smootherstep_integral(tau / W) if W > 0 else np.zeros(n))
+    down = duration - W * (smootherstep_integral((total - tau) / W) if W > 0 else np.zeros(n))
     mid = 0.5 * W + (tau - W)
     return np.clip(np.where(tau < W, up, np.where(tau > total - W, down, mid)), 0.0, duration)
-
-
-def _ss_integral(x: np.ndarray) -> np.ndarray:
-    x = np.clip(np.asarray(x, np.float64), 0.0, 1.0)
-    return x ** 4 * (x * (x - 3.0) + 2.5)
 
 
 def resample_clip(t: np.ndarray, rotvec: np.ndarray, root: np.ndarray, rate_hz: float,

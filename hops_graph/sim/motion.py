@@ -56,7 +56,8 @@ def smootherstep(x: np.ndarray) -> np.ndarray:
     return x * x * x * (x * (6.0 * x - 15.0) + 10.0)
 
 
-def _smootherstep_integral(x: np.ndarray) -> np.ndarray:
+def smootherstep_integral(x: np.ndarray) -> np.ndarray:
+    """Integral of :func:`smootherstep` from 0 to ``x`` (clipped to [0, 1]): ``x^6 - 3x^5 + 2.5x^4``."""
     x = np.clip(np.asarray(x, np.float64), 0.0, 1.0)
     return x ** 4 * (x * (x - 3.0) + 2.5)
 
@@ -67,9 +68,9 @@ def ease(u: np.ndarray, ramp: float = 0.3) -> np.ndarray:
     u = np.clip(np.asarray(u, np.float64), 0.0, 1.0)
     r = float(ramp)
     area = 1.0 - r
-    up = r * _smootherstep_integral(u / r)
+    up = r * smootherstep_integral(u / r)
     mid = 0.5 * r + (u - r)
-    down = 0.5 * r + (1.0 - 2.0 * r) + (0.5 * r - r * _smootherstep_integral((1.0 - u) / r))
+    down = 0.5 * r + (1.0 - 2.0 * r) + (0.5 * r - r * smootherstep_integral((1.0 - u) / r))
     s = np.where(u < r, up, np.where(u <= 1.0 - r, mid, down)) / area
     return np.clip(s, 0.0, 1.0)
 
