@@ -8,6 +8,7 @@ import numpy as np
 
 from .. import limits
 from ..core.capture import ObjectModel, read_points_file
+from ..core.capture.points import read_model_file
 from ..errors import CaptureError
 from .aria import read_aria_points
 from .import_common import MAX_TEXT_BYTES, _describe, _fail, _file_size, _require_file, _robust
@@ -38,27 +39,13 @@ def read_points(path: str | Path, max_dist_std_m: float | None = None) -> np.nda
 
 @_robust("object model")
 def read_model(path: str | Path) -> ObjectModel:
-    """An object model (mesh or point cloud, m, object frame): trimesh for meshes, Open3D for
-    ``.pcd``/``.xyz`` point files."""
+    """An object model (mesh or point cloud, m, object frame): Open3D for ``.pcd``/``.xyz`` point
+    files (:func:`read_points`), else the capture format's model reader
+    :func:`hops_graph.core.capture.points.read_model_file` (trimesh) in any format trimesh reads."""
     path = Path(path)
     _require_file(path, "object model")
     if path.suffix.lower() in (".pcd", ".xyz", ".pts", ".xyzn", ".xyzrgb"):
         return ObjectModel(read_points(path), None)
     _file_size(path, MAX_TEXT_BYTES, "an object model (hops_graph.limits.MAX_DECOMPRESSED_BYTES)")
-    import trimesh
-
-    try:
-        geom = trimesh.load(path, process=False)
-        if isinstance(geom, trimesh.Scene):
-            geom = geom.to_geometry() if hasattr(geom, "to_geometry") else geom.dump(concatenate=True)
-        v = np.asarray(getattr(geom, "vertices", np.zeros((0, 3))), np.float64)
-        faces = getattr(geom, "faces", None)
-        faces = np.asarray(faces, np.int64) if faces is not None and len(faces) else None
-    except Exception as e:
-        _fail(path, f"cannot be read as a mesh or point cloud: {_describe(e)}")
-    if v.ndim != 2 or v.shape[0] == 0 or v.shape[1] != 3 or not np.isfinite(v).all():
-        _fail(path, "must hold at least one finite vertex")
-    if np.abs(v).max() > limits.MAX_POSITION_M:
-        _fail(path, f"holds a vertex beyond +-{limits.MAX_POSITION_M:g} m (hops_graph.limits.MAX_POSITION_M)")
-    return ObjectModel(v, faces)
+    return read_model_file(path, suffixes=None)
 

@@ -65,11 +65,20 @@ def _check_ply_header(path: Path, size: int) -> None:
                     f"holds {max(0, size - end)}")
 
 
-def _read_model(path: Path) -> ObjectModel:
+def read_model_file(path: Path, suffixes: tuple[str, ...] | None = MODEL_SUFFIXES) -> ObjectModel:
+    """An object model (mesh or point cloud, m, object frame) read by trimesh: the one model reader,
+    for a capture's ``model`` file and for the importers (:func:`hops_graph.io.points.read_model`).
+
+    The file must exist, be a regular file (inside the capture being read, if any), have one of
+    ``suffixes`` (None: any format trimesh reads) and a sane PLY header; it must hold at least one
+    finite vertex within ``limits.MAX_POSITION_M`` and faces, if any, must be triangles indexing
+    the vertices. Raises :class:`~hops_graph.errors.CaptureError` naming the file otherwise.
+    """
+    path = Path(path)
     if not os.path.lexists(path):
         _fail(path, "object model file is missing")
-    if path.suffix.lower() not in MODEL_SUFFIXES:
-        _fail(path, f"model file must be one of {', '.join(MODEL_SUFFIXES)}, got '{path.suffix or path.name}'")
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        _fail(path, f"model file must be one of {', '.join(suffixes)}, got '{path.suffix or path.name}'")
     st = _check_file(path)
     _check_ply_header(path, st.st_size)
     import trimesh  # heavy: imported on use
@@ -90,6 +99,9 @@ def _read_model(path: Path) -> ObjectModel:
                               or faces.max() >= len(v)):
         _fail(path, f"faces must be triangles indexing the {len(v)} vertices")
     return ObjectModel(v, faces)
+
+
+_read_model = read_model_file  # the capture parser's name (core/capture/parse.py)
 
 
 def _write_ply(path: Path, vertices: np.ndarray, faces: np.ndarray | None = None) -> None:
