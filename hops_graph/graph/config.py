@@ -15,11 +15,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from ..reference.anchors import AnchorConfig
-from .lm import LMConfig
-from ..reference.registration import RegistrationConfig
+from factors.noise import Kernel
 
-Kernel = Literal["none", "huber", "cauchy"]
+from ..reference.anchors import AnchorConfig
+from ..reference.registration import RegistrationConfig
+from .lm import LMConfig
 
 
 @dataclass(frozen=True)
