@@ -20,7 +20,8 @@ from hops_graph.graph.batch import solve_graph
 from hops_graph.graph.config import GraphConfig
 from hops_graph.graph.camera import camera_factors
 from hops_graph.graph.problem import build_problem, keyframes, merge_episodes
-from hops_graph.graph.window import FixedLagSmoother, ObjectEstimate, stream
+from hops_graph.graph.smoother import FixedLagSmoother
+from hops_graph.graph.window import ObjectEstimate, stream
 from hops_graph.graph.lm import LMConfig, levenberg_marquardt
 from hops_graph.pipeline import solve
 from hops_graph.reference.registration import register

@@ -25,6 +25,7 @@ centimetre-scale errors of the others.
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -121,6 +122,35 @@ def _log_axis(ax, floor: float) -> None:
     ax.grid(True, which="major", alpha=0.3)
 
 
+@dataclass
+class _Figures:
+    """What the plots of one capture share: the results, the truth, the styles, where to save."""
+
+    plt: object
+    results: dict[str, SolveResult]
+    capture: Capture
+    out: Path
+    title: str
+    est_roles: dict
+    gt_roles: dict | None
+    gt_obj: dict
+    objects: list[str]
+    sty: dict[str, dict]
+    written: list[Path] = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        return self.capture.meta.name
+
+    def save(self, fig, what: str, suptitle: str) -> None:
+        p = self.out / f"{self.name}_{what}.png"
+        fig.suptitle(f"{self.title}: {suptitle}", fontsize=11)
+        fig.tight_layout()
+        fig.savefig(p, dpi=90)
+        self.plt.close(fig)
+        self.written.append(p)
+
+
 def plot_capture(result: SolveResult | dict[str, SolveResult], capture: Capture,
                  out_dir: str | Path, label: str | None = None) -> list[Path]:
     """Write the PNG plots of one capture (see the module docstring); returns their paths.
@@ -134,8 +164,6 @@ def plot_capture(result: SolveResult | dict[str, SolveResult], capture: Capture,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     name = capture.meta.name
-    title = label or name
-    t = capture.body.t
     n = capture.body.n_frames
     for s, r in results.items():
         if r.body.n_frames != n:
@@ -147,35 +175,37 @@ def plot_capture(result: SolveResult | dict[str, SolveResult], capture: Capture,
     gt_roles = _role_positions(body_fk(gt.body)[0], gt.body, capture, roles) if gt is not None else None
     gt_obj = {k: T for k, (_, T) in gt.objects.items()} if gt is not None else {}
     objects = sorted({k for r in results.values() for k in r.objects} | set(gt_obj))
-    sty = solver_styles(results, n)
-    written: list[Path] = []
+    f = _Figures(plt, results, capture, out, label or name, est_roles, gt_roles, gt_obj, objects,
+                 solver_styles(results, n))
+    _plot_paths(f)
+    if gt is None:
+        log.info("plot_capture %s: no gt/, only the paths are plotted", name)
+        return f.written
+    _plot_position_error(f)
+    _plot_contact_gap(f)
+    _plot_object_angle(f)
+    return f.written
 
-    def save(fig, what, suptitle):
-        p = out / f"{name}_{what}.png"
-        fig.suptitle(f"{title}: {suptitle}", fontsize=11)
-        fig.tight_layout()
-        fig.savefig(p, dpi=90)
-        plt.close(fig)
-        written.append(p)
 
-    # --- top-down paths
-    panels = [("role", r) for r in ROLES] + [("object", o) for o in objects]
+def _plot_paths(f: _Figures) -> None:
+    """Top-down (XY) paths of the head, the hands and each object's origin."""
+    panels = [("role", r) for r in ROLES] + [("object", o) for o in f.objects]
     ncol = min(3, len(panels))
     nrow = -(-len(panels) // ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 4.0 * nrow), squeeze=False)
+    fig, axes = f.plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 4.0 * nrow), squeeze=False)
     for ax, (kind, key) in zip(axes.flat, panels):
         if kind == "role":
-            if gt_roles is not None and key in gt_roles:
-                _line(ax, gt_roles[key][:, 0], gt_roles[key][:, 1], dict(_TRUTH, marker="o"))
-            for s, pr in est_roles.items():
+            if f.gt_roles is not None and key in f.gt_roles:
+                _line(ax, f.gt_roles[key][:, 0], f.gt_roles[key][:, 1], dict(_TRUTH, marker="o"))
+            for s, pr in f.est_roles.items():
                 if key in pr:
-                    _line(ax, pr[key][:, 0], pr[key][:, 1], sty[s])
+                    _line(ax, pr[key][:, 0], pr[key][:, 1], f.sty[s])
         else:
-            if key in gt_obj:
-                _line(ax, gt_obj[key][:, 0, 3], gt_obj[key][:, 1, 3], dict(_TRUTH, marker="o"))
-            for s, r in results.items():
+            if key in f.gt_obj:
+                _line(ax, f.gt_obj[key][:, 0, 3], f.gt_obj[key][:, 1, 3], dict(_TRUTH, marker="o"))
+            for s, r in f.results.items():
                 if key in r.objects:
-                    _line(ax, r.objects[key][:, 0, 3], r.objects[key][:, 1, 3], sty[s])
+                    _line(ax, r.objects[key][:, 0, 3], r.objects[key][:, 1, 3], f.sty[s])
         ax.set_title(f"{key} {'origin ' if kind == 'object' else ''}path, top view", fontsize=10)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
@@ -183,75 +213,80 @@ def plot_capture(result: SolveResult | dict[str, SolveResult], capture: Capture,
         ax.legend(fontsize=7)
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
-    save(fig, "paths", "top-down paths (XY, m), truth in grey")
+    f.save(fig, "paths", "top-down paths (XY, m), truth in grey")
 
-    if gt is None:
-        log.info("plot_capture %s: no gt/, only the paths are plotted", name)
-        return written
 
-    # --- position error over time
-    err_panels = ["head"] + [o for o in objects if o in gt_obj]
-    fig, axes = plt.subplots(len(err_panels), 1, figsize=(9, 2.4 * len(err_panels)), squeeze=False, sharex=True)
+def _plot_position_error(f: _Figures) -> None:
+    """Head and object-origin position error over time (log scale)."""
+    t = f.capture.body.t
+    err_panels = ["head"] + [o for o in f.objects if o in f.gt_obj]
+    fig, axes = f.plt.subplots(len(err_panels), 1, figsize=(9, 2.4 * len(err_panels)), squeeze=False, sharex=True)
     for ax, key in zip(axes[:, 0], err_panels):
-        for s, r in results.items():
+        for s, r in f.results.items():
             if key == "head":
-                e = np.linalg.norm(est_roles[s]["head"] - gt_roles["head"], axis=1)
+                e = np.linalg.norm(f.est_roles[s]["head"] - f.gt_roles["head"], axis=1)
             elif key in r.objects:
-                e = np.linalg.norm(r.objects[key][:, :3, 3] - gt_obj[key][:, :3, 3], axis=1)
+                e = np.linalg.norm(r.objects[key][:, :3, 3] - f.gt_obj[key][:, :3, 3], axis=1)
             else:
                 continue
-            ax.plot(t, np.maximum(e, ERROR_FLOOR_M), **sty[s])
+            ax.plot(t, np.maximum(e, ERROR_FLOOR_M), **f.sty[s])
         ax.set_ylabel(f"{key} error (m)")
         ax.set_title(f"{key} {'origin ' if key != 'head' else ''}position error", fontsize=10)
         _log_axis(ax, ERROR_FLOOR_M)
         ax.legend(fontsize=7)
     axes[-1, 0].set_xlabel("time (s)")
-    save(fig, "position_error", "position error against the truth (m, log scale)")
+    f.save(fig, "position_error", "position error against the truth (m, log scale)")
 
-    # --- contact gap during the contact intervals
-    ivs = [iv for iv in capture.contacts if iv.object in gt_obj]
-    if ivs:
-        fig, ax = plt.subplots(figsize=(9, 3.2))
-        labelled = set()
-        for iv in ivs:
-            idx = _interval_frames(t, iv.start, iv.end)
-            if not len(idx):
-                continue
-            ax.axvspan(t[idx[0]], t[idx[-1]], color="0.9")
-            for role in iv.hand_roles:
-                p_contact = contact_point_in_object(gt_obj[iv.object][idx], gt_roles[role][idx])
-                for s, r in results.items():
-                    if iv.object not in r.objects:
-                        continue
-                    g = contact_gaps(est_roles[s][role][idx], r.objects[iv.object][idx], p_contact)
-                    st = dict(sty[s], label=None if (s, role) in labelled else f"{s} {role}")
-                    if role != "right_hand":
-                        st["mfc"] = "white"
-                    ax.plot(t[idx], np.maximum(100.0 * g, GAP_FLOOR_CM), **st)
-                    labelled.add((s, role))
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("contact gap (cm)")
-        _log_axis(ax, GAP_FLOOR_CM)
+
+def _plot_contact_gap(f: _Figures) -> None:
+    """The hand-object contact gap in the frames of each contact interval (log scale)."""
+    t = f.capture.body.t
+    ivs = [iv for iv in f.capture.contacts if iv.object in f.gt_obj]
+    if not ivs:
+        log.info("plot_capture %s: no contact interval with a true object, no contact-gap plot", f.name)
+        return
+    fig, ax = f.plt.subplots(figsize=(9, 3.2))
+    labelled = set()
+    for iv in ivs:
+        idx = _interval_frames(t, iv.start, iv.end)
+        if not len(idx):
+            continue
+        ax.axvspan(t[idx[0]], t[idx[-1]], color="0.9")
+        for role in iv.hand_roles:
+            p_contact = contact_point_in_object(f.gt_obj[iv.object][idx], f.gt_roles[role][idx])
+            for s, r in f.results.items():
+                if iv.object not in r.objects:
+                    continue
+                g = contact_gaps(f.est_roles[s][role][idx], r.objects[iv.object][idx], p_contact)
+                st = dict(f.sty[s], label=None if (s, role) in labelled else f"{s} {role}")
+                if role != "right_hand":
+                    st["mfc"] = "white"
+                ax.plot(t[idx], np.maximum(100.0 * g, GAP_FLOOR_CM), **st)
+                labelled.add((s, role))
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("contact gap (cm)")
+    _log_axis(ax, GAP_FLOOR_CM)
+    ax.legend(fontsize=7)
+    f.save(fig, "contact_gap", "hand-object contact gap in the contact intervals (cm, log scale)")
+
+
+def _plot_object_angle(f: _Figures) -> None:
+    """Each true object's angle about its hinge (deg), or its yaw."""
+    t = f.capture.body.t
+    ang_objects = [o for o in f.objects if o in f.gt_obj]
+    if not ang_objects:
+        return
+    fig, axes = f.plt.subplots(len(ang_objects), 1, figsize=(9, 2.6 * len(ang_objects)), squeeze=False, sharex=True)
+    for ax, key in zip(axes[:, 0], ang_objects):
+        so = f.capture.objects.get(key)
+        axis = so.hinge.axis if so is not None and so.hinge is not None else None
+        ax.plot(t, _object_angle(f.gt_obj[key], axis), **_TRUTH)
+        for s, r in f.results.items():
+            if key in r.objects:
+                ax.plot(t, _object_angle(r.objects[key], axis), **f.sty[s])
+        what = "angle about the hinge" if axis is not None else "yaw"
+        ax.set_ylabel(f"{key} {what} (deg)")
+        ax.set_title(f"{key}: {what}", fontsize=10)
         ax.legend(fontsize=7)
-        save(fig, "contact_gap", "hand-object contact gap in the contact intervals (cm, log scale)")
-    else:
-        log.info("plot_capture %s: no contact interval with a true object, no contact-gap plot", name)
-
-    # --- door angle / object yaw
-    ang_objects = [o for o in objects if o in gt_obj]
-    if ang_objects:
-        fig, axes = plt.subplots(len(ang_objects), 1, figsize=(9, 2.6 * len(ang_objects)), squeeze=False, sharex=True)
-        for ax, key in zip(axes[:, 0], ang_objects):
-            so = capture.objects.get(key)
-            axis = so.hinge.axis if so is not None and so.hinge is not None else None
-            ax.plot(t, _object_angle(gt_obj[key], axis), **_TRUTH)
-            for s, r in results.items():
-                if key in r.objects:
-                    ax.plot(t, _object_angle(r.objects[key], axis), **sty[s])
-            what = "angle about the hinge" if axis is not None else "yaw"
-            ax.set_ylabel(f"{key} {what} (deg)")
-            ax.set_title(f"{key}: {what}", fontsize=10)
-            ax.legend(fontsize=7)
-        axes[-1, 0].set_xlabel("time (s)")
-        save(fig, "object_angle", "object angle (deg), truth in grey")
-    return written
+    axes[-1, 0].set_xlabel("time (s)")
+    f.save(fig, "object_angle", "object angle (deg), truth in grey")
