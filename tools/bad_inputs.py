@@ -18,6 +18,11 @@ Output: a Markdown table (case | command | exit | seconds | message | verdict) i
 (default ``/tmp/bad_inputs/bad_inputs.md``), then the failures with the command to reproduce
 them. Exit status: 1 when any case fails, else 0.
 
+The input builders (BVH, TUM, Aria, HPS, AMASS sources, npz/JSON edits, the gzip bomb) are shared
+with the tests in ``tests/builders.py``. :func:`build_cases` is one long table (~630 lines, one
+``add(Case(...))`` per case in the issue's order, grouped by comment headers and sharing the sources
+built at its top), over the ~60-line target: splitting it into one function per group is open.
+
 Examples::
 
     python tools/bad_inputs.py                       # every case, 2 at a time
