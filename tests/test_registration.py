@@ -10,9 +10,14 @@ from scipy.spatial.transform import Rotation
 
 from hops_graph import config as cfgmod
 from hops_graph.reference import registration as reg
+from hops_graph.reference.camera_mount import estimate_head_camera, select_closest_frames
+from hops_graph.reference.ransac_xy import fit_rigid_2d, ransac_rigid_2d
+from hops_graph.reference.registration_config import PRESETS
+from hops_graph.reference.time_offset import offset_grid, register_imu_to_world
 from hops_graph.core.capture import BodyStream, Calibration, CameraStream, Capture, Meta
 from hops_graph.errors import ConfigError, SolverError
-from hops_graph.core.geometry import interpolate_poses, invert_pose, make_pose, rot_z, rotation_angle
+from hops_graph.core.geometry import (chordal_mean_rotation, interpolate_poses, invert_pose, make_pose, rot_z,
+                                      rotation_angle)
 
 BODY_HZ, CAM_HZ = 60.0, 30.0
 YAW_TRUE, T_TRUE = 0.7, np.array([3.2, -1.5, 0.0])
@@ -123,14 +128,14 @@ def test_fit_rigid_2d_exact_on_noiseless_data():
     src = rng.uniform(-5, 5, (50, 2))
     yaw, t = -2.4, np.array([10.0, -3.0])
     dst = src @ rot_z(yaw)[:2, :2].T + t
-    m = reg.fit_rigid_2d(src, dst)
+    m = fit_rigid_2d(src, dst)
     assert abs(m.yaw - yaw) < 1e-12 and np.allclose(m.translation, t, atol=1e-12)
     assert np.allclose(m.apply(src), dst, atol=1e-12)
     # zero weights ignore corrupted pairs exactly
     bad = dst.copy()
     bad[:10] += 7.0
     w = np.r_[np.zeros(10), np.ones(40)]
-    m = reg.fit_rigid_2d(src, bad, w)
+    m = fit_rigid_2d(src, bad, w)
     assert abs(m.yaw - yaw) < 1e-12 and np.allclose(m.translation, t, atol=1e-12)
     assert np.allclose(m.as_pose(0.25), make_pose(rot_z(yaw), [10.0, -3.0, 0.25]), atol=1e-12)
 
@@ -139,7 +144,7 @@ def test_fit_rigid_2d_returns_the_best_proper_rotation_for_mirrored_data():
     rng = np.random.default_rng(2)
     src = rng.normal(size=(30, 2))
     dst = src * np.array([1.0, -1.0])                      # a reflection: no rotation fits exactly
-    m = reg.fit_rigid_2d(src, dst)
+    m = fit_rigid_2d(src, dst)
     assert np.isclose(np.linalg.det(m.rotation), 1.0)
 
     def cost(yaw):                                            # (G,) for yaws (G,)
@@ -153,9 +158,9 @@ def test_fit_rigid_2d_returns_the_best_proper_rotation_for_mirrored_data():
 
 def test_fit_rigid_2d_degenerate_input_raises():
     with pytest.raises(SolverError, match="at least 2"):
-        reg.fit_rigid_2d(np.zeros((1, 2)), np.zeros((1, 2)))
+        fit_rigid_2d(np.zeros((1, 2)), np.zeros((1, 2)))
     with pytest.raises(SolverError, match="one place"):
-        reg.fit_rigid_2d(np.ones((5, 2)), np.ones((5, 2)))
+        fit_rigid_2d(np.ones((5, 2)), np.ones((5, 2)))
 
 
 # ----------------------------------------------------------------------------- RANSAC
@@ -165,19 +170,19 @@ def test_ransac_recovers_planted_transform_with_30_percent_outliers():
     dst = src @ rot_z(YAW_TRUE)[:2, :2].T + T_TRUE[:2] + 0.02 * rng.standard_normal((800, 2))
     out = rng.random(800) < 0.3
     dst[out] += rng.uniform(2, 6, (out.sum(), 1)) * np.array([[np.cos(1.0), np.sin(1.0)]])
-    r = reg.ransac_rigid_2d(src, dst, threshold_m=0.2, iterations=64, seed=5, min_inliers=10)
+    r = ransac_rigid_2d(src, dst, threshold_m=0.2, iterations=64, seed=5, min_inliers=10)
     assert abs(np.degrees(r.yaw - YAW_TRUE)) < 0.5
     assert np.linalg.norm(r.translation - T_TRUE[:2]) < 0.02
     assert not r.inliers[out].any() and r.inliers[~out].mean() > 0.999
     assert 0.015 < r.rms_m < 0.04
-    again = reg.ransac_rigid_2d(src, dst, threshold_m=0.2, iterations=64, seed=5, min_inliers=10)
+    again = ransac_rigid_2d(src, dst, threshold_m=0.2, iterations=64, seed=5, min_inliers=10)
     assert again.yaw == r.yaw and np.array_equal(again.inliers, r.inliers)
 
 
 def test_ransac_too_few_inliers_raises():
     rng = np.random.default_rng(4)
     with pytest.raises(SolverError, match="inliers"):
-        reg.ransac_rigid_2d(rng.normal(size=(30, 2)) * 5, rng.normal(size=(30, 2)) * 5,
+        ransac_rigid_2d(rng.normal(size=(30, 2)) * 5, rng.normal(size=(30, 2)) * 5,
                             threshold_m=0.01, min_inliers=20)
 
 
@@ -185,8 +190,8 @@ def test_ransac_too_few_inliers_raises():
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_register_imu_to_world_recovers_transform_and_time_offset(seed):
     p = _xy_problem(seed)
-    offsets = reg.offset_grid((-1.0, 1.0), 1 / BODY_HZ)
-    r = reg.register_imu_to_world(p["t_body"], p["p_imu"], p["t_cam"], p["cam"],
+    offsets = offset_grid((-1.0, 1.0), 1 / BODY_HZ)
+    r = register_imu_to_world(p["t_body"], p["p_imu"], p["t_cam"], p["cam"],
                                   np.ones(len(p["t_cam"]), bool), offsets, threshold_m=0.3, seed=seed)
     assert abs(r.time_offset_s - p["offset"]) <= 1 / BODY_HZ
     assert abs(np.degrees(r.yaw - YAW_TRUE)) < 0.5
@@ -208,9 +213,9 @@ def test_offset_search_on_a_long_grid():
     t_body = np.arange(0.0, 110.0, 1 / BODY_HZ)
     t_cam = np.arange(3.0, 103.0, 1 / CAM_HZ)
     cam = w.xy(t_cam + 0.2) + 0.03 * np.random.default_rng(0).standard_normal((len(t_cam), 2))
-    offsets = reg.offset_grid((-2.5, 2.5), 1 / BODY_HZ)
+    offsets = offset_grid((-2.5, 2.5), 1 / BODY_HZ)
     assert len(offsets) == 301 and len(t_cam) == 3000
-    r = reg.register_imu_to_world(t_body, w.xy(t_body), t_cam, cam, np.ones(len(t_cam), bool), offsets)
+    r = register_imu_to_world(t_body, w.xy(t_body), t_cam, cam, np.ones(len(t_cam), bool), offsets)
     assert abs(r.time_offset_s - 0.2) < 1e-9
 
 
@@ -233,10 +238,10 @@ def test_window_beats_global_fit_under_drift():
     p_imu = (p_world + _drift(t_body, seed, 2.0) - T_TRUE[:2]) @ rot_z(YAW_TRUE)[:2, :2]
     t_cam = np.arange(0.0, duration - 1.5, 1 / CAM_HZ) + 0.01
     cam = w.xy(t_cam + 0.3417) + 0.03 * rng.standard_normal((len(t_cam), 2))
-    offsets = reg.offset_grid((-1.0, 1.0), 1 / BODY_HZ)
+    offsets = offset_grid((-1.0, 1.0), 1 / BODY_HZ)
     results = {}
     for window in (60.0, None):
-        r = reg.register_imu_to_world(t_body, p_imu, t_cam, cam, np.ones(len(t_cam), bool), offsets,
+        r = register_imu_to_world(t_body, p_imu, t_cam, cam, np.ones(len(t_cam), bool), offsets,
                                       threshold_m=0.3, window_s=window)
         est = p_imu @ r.T_world_imu[:2, :2].T + r.T_world_imu[:2, 3]
         err = np.linalg.norm(est - p_world, axis=1)
@@ -246,16 +251,16 @@ def test_window_beats_global_fit_under_drift():
 
 
 def test_offset_grid_holds_zero_and_the_ends():
-    g = reg.offset_grid((-1.0, 1.0), 1 / 60)
+    g = offset_grid((-1.0, 1.0), 1 / 60)
     assert len(g) == 121 and np.isclose(g[0], -1.0) and np.isclose(g[-1], 1.0) and 0.0 in g
-    g = reg.offset_grid((0.31, 0.5), 0.05)
+    g = offset_grid((0.31, 0.5), 0.05)
     assert np.allclose(g, [0.31, 0.36, 0.41, 0.46])
 
 
 def test_too_few_localizations_on_the_body_clock_raises():
     p = _xy_problem(0, duration_s=10.0)
     with pytest.raises(SolverError, match="registration needs at least 10"):
-        reg.register_imu_to_world(p["t_body"], p["p_imu"], p["t_cam"], p["cam"],
+        register_imu_to_world(p["t_body"], p["p_imu"], p["t_cam"], p["cam"],
                                   np.ones(len(p["t_cam"]), bool), [-20.0, 20.0])
 
 
@@ -265,11 +270,11 @@ def test_chordal_mean_matches_scipy_mean_on_tight_clusters(seed):
     rng = np.random.default_rng(seed)
     centre = Rotation.random(random_state=seed)
     Rs = centre * Rotation.from_rotvec(0.01 * rng.standard_normal((40, 3)))
-    mine = reg.chordal_mean_rotation(Rs.as_matrix())
+    mine = chordal_mean_rotation(Rs.as_matrix())
     theirs = Rs.mean().as_matrix()
     assert rotation_angle(mine.T @ theirs) < 1e-6
     w = rng.uniform(0.1, 2.0, 40)
-    mine = reg.chordal_mean_rotation(Rs.as_matrix(), w)
+    mine = chordal_mean_rotation(Rs.as_matrix(), w)
     assert rotation_angle(mine.T @ Rs.mean(weights=w).as_matrix()) < 1e-6
     assert np.isclose(np.linalg.det(mine), 1.0) and np.allclose(mine.T @ mine, np.eye(3), atol=1e-12)
 
@@ -278,8 +283,8 @@ def test_chordal_mean_exact_cases():
     R = Rotation.from_rotvec([0.3, -1.2, 2.0])
     a = Rotation.from_rotvec([0.0, 0.0, 0.4])
     pair = np.stack([(R * a).as_matrix(), (R * a.inv()).as_matrix()])
-    assert np.allclose(reg.chordal_mean_rotation(pair), R.as_matrix(), atol=1e-12)
-    assert np.allclose(reg.chordal_mean_rotation(R.as_matrix()[None]), R.as_matrix(), atol=1e-12)
+    assert np.allclose(chordal_mean_rotation(pair), R.as_matrix(), atol=1e-12)
+    assert np.allclose(chordal_mean_rotation(R.as_matrix()[None]), R.as_matrix(), atol=1e-12)
 
 
 def _head_camera_problem(seed, n=3000, sigma_m=0.01, sigma_rot_deg=1.0):
@@ -298,20 +303,20 @@ def _head_camera_problem(seed, n=3000, sigma_m=0.01, sigma_rot_deg=1.0):
 def test_estimate_head_camera_from_noisy_data():
     T_world_head, T_wc, ok = _head_camera_problem(0)
     # the paper's rule, K = 5 closest frames: rotation unbiased, lever arm shortened by the selection
-    X5 = reg.estimate_head_camera(T_world_head, T_wc, ok, k=5)
+    X5 = estimate_head_camera(T_world_head, T_wc, ok, k=5)
     rot5, tr5 = _pose_errors(X5, X_IC_TRUE)
     assert rot5 < 1.5 and tr5 < 0.05
     assert np.linalg.norm(X5[:3, 3]) < np.linalg.norm(X_IC_TRUE[:3, 3])
-    sel = reg.select_closest_frames(T_world_head, T_wc, ok, k=5)
+    sel = select_closest_frames(T_world_head, T_wc, ok, k=5)
     d = np.linalg.norm(T_wc[:, :3, 3] - T_world_head[:, :3, 3], axis=1)
     assert ok[sel].all() and np.allclose(np.sort(d[ok])[:5], d[sel])
     # every frame (k=None): unbiased
-    Xall = reg.estimate_head_camera(T_world_head, T_wc, ok, k=None)
+    Xall = estimate_head_camera(T_world_head, T_wc, ok, k=None)
     rot, tr = _pose_errors(Xall, X_IC_TRUE)
     assert rot < 0.1 and tr < 0.002
     # noiseless: exact from any frame
     T_exact = T_world_head @ X_IC_TRUE
-    X = reg.estimate_head_camera(T_world_head, T_exact, np.ones(len(T_exact), bool), k=5)
+    X = estimate_head_camera(T_world_head, T_exact, np.ones(len(T_exact), bool), k=5)
     assert np.allclose(X, X_IC_TRUE, atol=1e-9)
 
 
@@ -328,7 +333,7 @@ def test_interpolate_poses_hits_samples_and_is_nan_outside():
 def test_register_capture_recovers_all_three(seed):
     """The "accurate" preset (lever-arm time sync, X^IC over every inlier frame)."""
     cap, _ = _capture(seed=seed, offset_s=0.2)
-    res = reg.register(cap, reg.PRESETS["accurate"])
+    res = reg.register(cap, PRESETS["accurate"])
     assert res.estimated == ("T_world_imu", "T_head_camera", "camera_time_offset")
     assert abs(res.camera_time_offset_s - 0.2) <= 1 / BODY_HZ
     rot, tr = _pose_errors(res.T_world_imu, X_WZ_TRUE)
@@ -388,7 +393,7 @@ def test_register_uses_given_calibration_as_is():
     assert abs(res.T_world_imu[2, 3] - 0.3) < 0.01
     # X^WZ given: the offset is searched with it fixed, X^IC estimated
     cap, _ = _capture(calib=Calibration(None, X_WZ_TRUE.copy(), None), offset_s=0.2)
-    res = reg.register(cap, reg.PRESETS["accurate"])
+    res = reg.register(cap, PRESETS["accurate"])
     assert res.estimated == ("T_head_camera", "camera_time_offset")
     assert np.array_equal(res.T_world_imu, X_WZ_TRUE)
     assert abs(res.camera_time_offset_s - 0.2) <= 1 / BODY_HZ

@@ -18,7 +18,7 @@ from typing import Literal
 from factors.noise import Kernel
 
 from ..reference.anchors import AnchorConfig
-from ..reference.registration import RegistrationConfig
+from ..reference.registration_config import RegistrationConfig
 from .lm import LMConfig
 
 

@@ -11,7 +11,7 @@ Notation (the paper's, frames spelled out):
   camera predicted by the IMU is ``H^W_t = X^WZ H^Z_t X^IC`` (supp. 7.1, Step 2).
 - Clocks: ``t_body = t_camera + camera_time_offset``.
 
-The blocks, each a pure function over arrays, each in its own module (all re-exported here):
+The blocks, each a pure function over arrays, each in its own module (import them from there):
 
 1. :func:`fit_rigid_2d` -- weighted least-squares 2D rotation + translation (Kabsch without
    scale, proper rotations only; closed form in 2D). :mod:`~hops_graph.reference.ransac_xy`.
@@ -64,21 +64,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.capture import Calibration, Capture
-from ..core.geometry import chordal_mean_rotation, interpolate_poses, make_pose
+from ..core.geometry import interpolate_poses, make_pose
 from ..core.kinematics import body_fk
 from ..errors import SolverError
-from .camera_mount import (estimate_head_camera, head_from_camera, mean_head_camera,
-                           select_closest_frames)
+from .camera_mount import head_from_camera, mean_head_camera, select_closest_frames
 from .lever_arm_sync import LeverArmSync, sync_time_offset_and_lever_arm
-from .ransac_xy import RansacResult, Rigid2D, fit_rigid_2d, ransac_rigid_2d
-from .registration_config import PRESETS, RegistrationConfig
-from .time_offset import Registration, Score, ZMode, body_frame_step, offset_grid, register_imu_to_world
+from .registration_config import RegistrationConfig
+from .time_offset import Registration, body_frame_step, offset_grid, register_imu_to_world
 
-__all__ = ["PRESETS", "LeverArmSync", "RansacResult", "Registration", "RegistrationConfig",
-           "RegistrationResult", "Rigid2D", "Score", "ZMode", "chordal_mean_rotation",
-           "estimate_head_camera", "fit_rigid_2d", "imu_head_poses", "offset_grid",
-           "ransac_rigid_2d", "register", "register_imu_to_world", "select_closest_frames",
-           "sync_time_offset_and_lever_arm"]
+__all__ = ["RegistrationConfig", "RegistrationResult", "imu_head_poses", "register"]
 
 log = logging.getLogger(__name__)
 
