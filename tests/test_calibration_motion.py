@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from hops_graph.calibration.hand_eye import HandEyeConfig, hand_eye, motion_excitation, motion_pairs
+from hops_graph.calibration.hand_eye import (HandEyeConfig, hand_eye, merge_with_prior, motion_excitation,
+                                             motion_pairs)
 from hops_graph.calibration.time_offset import OffsetSearchConfig, estimate_time_offset
 from hops_graph.core.geometry import make_pose
 
@@ -114,7 +115,36 @@ def test_yaw_only_motion_reports_the_vertical_unobservable():
     R, p = head_motion(t, seed=5, axes="yaw")
     H = make_pose(R, p)
     pairs = motion_pairs(t, H, 0.5, 5.0)
-    exc = motion_excitation(H, pairs, 0.05)
+    exc = motion_excitation(H, pairs, HandEyeConfig(), np.deg2rad(1.0), 0.01)
     assert exc.observable.sum() == 2
     weak = exc.directions[~exc.observable][0]
     assert abs(abs(weak[2]) - 1.0) < 1e-6  # the head's own z axis, the one it turns about
+    assert exc.sigma_rotation_deg[~exc.observable][0] > 100 * exc.sigma_rotation_deg[exc.observable].max()
+    assert "NOT observable" in exc.describe()
+
+
+def test_yaw_only_fit_merged_with_the_prior_about_the_vertical():
+    t = np.arange(0, 30, 1 / RATE_CAM)
+    R, p = head_motion(t, seed=5, axes="yaw")
+    H = make_pose(R, p)
+    X = X_planted()
+    C = _noisy(T_wz_planted() @ H @ X, np.random.default_rng(6), 0.2, 0.003)
+    res = hand_eye(t, H, C)
+    assert res is not None and res.excitation.observable.sum() == 2
+    prior = make_pose(Rotation.from_rotvec([0.0, 0.0, 0.05]).as_matrix() @ X[:3, :3], X[:3, 3] + [0.0, 0.0, 0.03])
+    merged = merge_with_prior(res.T_head_camera, prior, res.excitation)
+    err = Rotation.from_matrix(merged[:3, :3] @ X[:3, :3].T).as_rotvec()
+    # about z the prior's 0.05 rad stays (unobservable), about x and y the fit's (observable) small error
+    assert abs(err[2] - 0.05) < 0.01 and np.abs(err[:2]).max() < np.deg2rad(0.5)
+    assert abs(merged[2, 3] - prior[2, 3]) < 1e-9 and np.abs(merged[:2, 3] - X[:2, 3]).max() < 0.02
+
+
+def test_merge_keeps_the_fit_where_everything_is_observable():
+    t = np.arange(0, 30, 1 / RATE_CAM)
+    R, p = head_motion(t, seed=3)
+    H = make_pose(R, p)
+    C = _noisy(T_wz_planted() @ H @ X_planted(), np.random.default_rng(7), 0.2, 0.003)
+    res = hand_eye(t, H, C)
+    assert res.excitation.all_observable
+    np.testing.assert_allclose(merge_with_prior(res.T_head_camera, np.eye(4), res.excitation), res.T_head_camera,
+                               atol=1e-9)

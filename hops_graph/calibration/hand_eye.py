@@ -21,9 +21,15 @@ add the pairs across the whole capture, where the IMU has drifted.
 
 Observability (:func:`motion_excitation`): a motion about the axis ``a`` (in the head frame) by the
 angle ``theta`` tells nothing of X's rotation about ``a`` nor of its translation along ``a``. The
-excitation matrix ``M = mean(theta^2 (I - a a^T))`` over the pairs has an eigenvalue per direction;
-a direction whose excitation (the square root, rad) is below ``min_excitation_rad`` is reported
-unobservable, and a prior should hold X there.
+excitation matrix ``M = mean(theta^2 (I - a a^T))`` over the pairs has an eigenvalue per direction
+``d``; its square root ``e_d`` (rad) is the motion's excitation there. With the fit's residual noise
+(per axis, from the inlier pairs' RMS residuals ``s_rot``, ``s_t``) and ``N`` independent pairs,
+the component's sigma is about ``s / (e_d sqrt(N))``. Localization errors are correlated in time
+(drifting slowly, as visual localization does, and as the simulator makes them), so the pairs
+count as independent only one per pair gap: ``N = min(pairs, span / pair_gap_s)``. A direction is observable when both sigmas are within ``max_sigma_rotation_deg``
+and ``max_sigma_translation_m`` (and ``e_d`` above ``min_excitation_rad``); elsewhere a prior
+should hold X: :func:`merge_with_prior` keeps the fit's observable components and the prior's
+others.
 """
 from __future__ import annotations
 
@@ -53,7 +59,8 @@ class HandEyeConfig:
     time between the two frames of a motion pair; ``min_pair_rotation_deg`` pairs turning less
     carry little information and are skipped; ``window_s`` the span of a hypothesis' frames;
     ``window_frames`` how many frames of the window it uses; ``iterations`` hypotheses;
-    ``inlier_factor`` robust sigmas; ``min_excitation_rad`` the observability floor; ``seed``.
+    ``inlier_factor`` robust sigmas; ``min_excitation_rad``, ``max_sigma_rotation_deg`` and
+    ``max_sigma_translation_m`` the observability tests (module docstring); ``seed``.
     """
 
     hypothesis_method: str = "tsai"
@@ -64,22 +71,34 @@ class HandEyeConfig:
     iterations: int = 200
     inlier_factor: float = 2.5
     min_excitation_rad: float = 0.05
+    max_sigma_rotation_deg: float = 1.0
+    max_sigma_translation_m: float = 0.02
     seed: int = 0
 
 
 @dataclass(frozen=True)
 class Excitation:
     """Per direction of the head frame (rows of ``directions``, (3,3)): the motion's excitation
-    (rad, RMS angle perpendicular to it) and whether X^IC's rotation about it and translation
-    along it are observable."""
+    (rad), the sigmas of X^IC's rotation about it (deg) and translation along it (m), and whether
+    both are observable (module docstring)."""
 
     directions: np.ndarray
     excitation_rad: np.ndarray
+    sigma_rotation_deg: np.ndarray
+    sigma_translation_m: np.ndarray
     observable: np.ndarray
 
     @property
     def all_observable(self) -> bool:
         return bool(self.observable.all())
+
+    def describe(self) -> str:
+        """One line per direction, for logs and the result's stats."""
+        return "; ".join(
+            f"{'observable' if ok else 'NOT observable'} about/along {np.round(d, 2).tolist()} (excitation "
+            f"{e:.2f} rad, sigma {sr:.2f} deg / {100 * st:.1f} cm)"
+            for d, e, sr, st, ok in zip(self.directions, self.excitation_rad, self.sigma_rotation_deg,
+                                        self.sigma_translation_m, self.observable))
 
 
 @dataclass(frozen=True)
@@ -147,8 +166,13 @@ def _solve(T_head: np.ndarray, T_cam: np.ndarray, frames: np.ndarray, method: st
     return make_pose(R, np.asarray(t, float).reshape(3))
 
 
-def motion_excitation(T_head: np.ndarray, pairs: np.ndarray, min_excitation_rad: float) -> Excitation:
-    """The excitation of the head's relative motions over ``pairs`` (module docstring)."""
+def motion_excitation(T_head: np.ndarray, pairs: np.ndarray, config: HandEyeConfig | None = None,
+                      residual_rotation_rad: float = 0.0, residual_translation_m: float = 0.0,
+                      independent: float | None = None) -> Excitation:
+    """The excitation of the head's relative motions over ``pairs`` and the sigmas it gives the fit
+    with the pairs' RMS residuals ``residual_*`` and ``independent`` pairs (default: all of them;
+    module docstring)."""
+    cfg = config or HandEyeConfig()
     i, j = pairs[:, 0], pairs[:, 1]
     rv = Rotation.from_matrix(np.swapaxes(T_head[i, :3, :3], 1, 2) @ T_head[j, :3, :3]).as_rotvec()
     theta = np.linalg.norm(rv, axis=1)
@@ -156,7 +180,23 @@ def motion_excitation(T_head: np.ndarray, pairs: np.ndarray, min_excitation_rad:
     M = np.einsum("p,pij->ij", theta ** 2, np.eye(3)[None] - a[:, :, None] * a[:, None, :]) / max(len(pairs), 1)
     w, V = np.linalg.eigh(M)
     exc = np.sqrt(np.maximum(w, 0.0))
-    return Excitation(V.T.copy(), exc, exc >= min_excitation_rad)
+    n = len(pairs) if independent is None else min(len(pairs), independent)
+    root_n = np.sqrt(max(n, 1.0)) * np.maximum(exc, 1e-12)
+    s_rot = np.rad2deg(residual_rotation_rad / np.sqrt(3.0)) / root_n
+    s_t = residual_translation_m / np.sqrt(3.0) / root_n
+    ok = (exc >= cfg.min_excitation_rad) & (s_rot <= cfg.max_sigma_rotation_deg) & (s_t <= cfg.max_sigma_translation_m)
+    return Excitation(V.T.copy(), exc, s_rot, s_t, ok)
+
+
+def merge_with_prior(X_fit: np.ndarray, X_prior: np.ndarray, excitation: Excitation) -> np.ndarray:
+    """X^IC with the fit's rotation and translation in the observable directions of the head frame
+    and the prior's in the others."""
+    D = excitation.directions
+    keep = D.T @ np.diag(excitation.observable.astype(float)) @ D  # projector onto the observable span
+    d_rot = Rotation.from_matrix(X_fit[:3, :3] @ X_prior[:3, :3].T).as_rotvec()
+    R = Rotation.from_rotvec(keep @ d_rot).as_matrix() @ X_prior[:3, :3]
+    t = X_prior[:3, 3] + keep @ (X_fit[:3, 3] - X_prior[:3, 3])
+    return make_pose(R, t)
 
 
 def park_martin(T_head: np.ndarray, T_cam: np.ndarray, pairs: np.ndarray) -> np.ndarray:
@@ -222,10 +262,13 @@ def hand_eye(t: np.ndarray, T_head: np.ndarray, T_cam: np.ndarray, config: HandE
     if inl.sum() < 3:
         return None
     X = park_martin(T_head, T_cam, pairs[inl])
-    inl = _inliers(X, T_head, T_cam, pairs, cfg.inlier_factor)
-    X = park_martin(T_head, T_cam, pairs[inl])
+    refit = _inliers(X, T_head, T_cam, pairs, cfg.inlier_factor)
+    if refit.sum() >= 3:
+        inl = refit
+        X = park_martin(T_head, T_cam, pairs[inl])
     r, d = pair_residuals(X, T_head, T_cam, pairs)
-    exc = motion_excitation(T_head, pairs[inl] if inl.sum() >= 3 else pairs, cfg.min_excitation_rad)
-    log.info("hand-eye: %d of %d motion pairs inliers, excitation %s rad", int(inl.sum()), len(pairs),
-             np.round(exc.excitation_rad, 3))
+    span = float(t[pairs[inl, 1]].max() - t[pairs[inl, 0]].min())
+    exc = motion_excitation(T_head, pairs[inl], cfg, float(np.sqrt(np.mean(r[inl] ** 2))),
+                            float(np.sqrt(np.mean(d[inl] ** 2))), span / cfg.pair_gap_s)
+    log.info("hand-eye: %d of %d motion pairs inliers; %s", int(inl.sum()), len(pairs), exc.describe())
     return HandEyeResult(X, pairs, inl, np.rad2deg(r), d, exc)

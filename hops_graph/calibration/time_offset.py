@@ -11,13 +11,15 @@ X^IC (camera -> head) and X^WZ (IMU frame Z -> scene W, a yaw and a translation)
   against the walking bob over a short baseline).
 
 For every candidate offset ``tau`` (``t_body = t_camera + tau``) the head's signals are sampled at
-the camera's pair times shifted by ``tau`` (head rotations by slerp, heights linearly, the exact
-model at any shift, not a first-order one) and compared with the camera's; the score of a signal
-is ``1 - trimmed mean((camera - head)^2) / trimmed variance(camera)`` (an R^2 over the pairs, the
-largest residuals dropped so that wrong localizations do not count), the score of the offset the
-excitation-weighted mean over the signals that the motion excites. A coarse grid over the whole
-range, then a fine grid around the best coarse peaks, then a parabola through the fine peak's
-neighbours gives the offset below a frame.
+the camera's pair times shifted by ``tau`` (head rotations by slerp, heights linearly: the exact
+model at any shift, not a first-order one) and compared with the camera's over pairs of frames at
+several baselines (a short one follows fast turns, a long one lifts slow turns and posture changes
+above the localizations' noise). The score of a signal at a baseline is the rank (Spearman)
+correlation of the camera's values with the head's: wrong localizations and the positive bias that
+noise gives an angle do not move it. The score of the offset is the mean over the (signal,
+baseline) components that the motion excites, weighted by their number of pairs. A coarse grid
+over the whole range, then a fine grid around the coarse peak, then a parabola through the fine
+peak's neighbours gives the offset below a frame.
 
 Confidence: the peak against the second peak (the best local maximum outside the main lobe),
 both above the scores' median: ``sharpness = (s1 - median) / (s2 - median)``. Flat curves (no
@@ -41,9 +43,8 @@ class OffsetSearchConfig:
     """Settings of :func:`estimate_time_offset` (units in the names).
 
     ``range_s`` the plausible offsets ``t_body - t_camera``; ``coarse_step_s`` / ``fine_step_s``
-    the two grids; ``baseline_s`` the time between the two frames of a motion sample (pairs whose
+    the two grids; ``baselines_s`` the times between the two frames of a motion sample (pairs whose
     frames are further apart than ``max_baseline_factor`` times it, across a gap, are not formed);
-    ``trim_share`` the share of the largest squared residuals dropped (outliers);
     ``min_pairs`` fewer usable pairs is not enough; ``min_angular_speed_std_rad_s`` and
     ``min_vertical_speed_std_m_s`` the spread of the head's signal below which the motion does not
     excite it; ``min_sharpness`` and ``min_contrast`` the peak tests; ``max_pairs`` pairs kept
@@ -53,14 +54,13 @@ class OffsetSearchConfig:
     range_s: tuple[float, float] = (-1.0, 1.0)
     coarse_step_s: float = 1.0 / 30.0
     fine_step_s: float = 1.0 / 480.0
-    baseline_s: float = 0.1
-    max_baseline_factor: float = 2.0
-    trim_share: float = 0.1
+    baselines_s: tuple[float, ...] = (0.1, 0.3, 1.0)
+    max_baseline_factor: float = 1.5
     min_pairs: int = 20
     min_angular_speed_std_rad_s: float = 0.05
     min_vertical_speed_std_m_s: float = 0.01
     min_sharpness: float = 1.5
-    min_contrast: float = 0.05
+    min_contrast: float = 0.1
     max_pairs: int = 6000
     signals: tuple[str, ...] = ("angular_speed", "vertical_velocity")
 
@@ -73,8 +73,9 @@ class OffsetEstimate:
     usable; ``confident`` whether the peak is sharp enough to use (``reason`` says why not);
     ``score`` the peak's score (1 is a perfect match), ``second_score`` the second peak's,
     ``median_score`` the median over the coarse grid, ``sharpness`` their ratio (module
-    docstring); ``offsets_s`` / ``scores`` the coarse curve; ``signals`` the signals used with
-    their excitation weights; ``n_pairs`` the camera pairs compared.
+    docstring); ``offsets_s`` / ``scores`` the coarse curve; ``signals`` the components used
+    (``signal@baseline``) with their weights (pairs); ``n_pairs`` the camera pairs of the first
+    signal over all baselines.
     """
 
     offset_s: float | None
@@ -125,59 +126,83 @@ class _HeadSampler:
                 "vertical_velocity": (np.interp(tb, self.t, self.z) - np.interp(ta, self.t, self.z)) / dt}
 
 
-def _trimmed_mean(x: np.ndarray, trim: float) -> float:
-    keep = max(1, int(np.floor(len(x) * (1.0 - trim))))
-    return float(np.partition(x, keep - 1)[:keep].mean())
+def _ranks(x: np.ndarray) -> np.ndarray:
+    """Ranks (0..n-1, ties broken by order) standardized to zero mean and unit norm."""
+    r = np.empty(len(x))
+    r[np.argsort(x, kind="stable")] = np.arange(len(x))
+    r -= r.mean()
+    return r / max(np.linalg.norm(r), 1e-12)
 
 
-def _signal_score(cam: np.ndarray, head: np.ndarray, trim: float) -> float:
-    """R^2 of the head's signal against the camera's, the largest residuals trimmed."""
-    r2 = (cam - head) ** 2
-    dev = (cam - np.median(cam)) ** 2
-    return 1.0 - _trimmed_mean(r2, trim) / max(_trimmed_mean(dev, trim), 1e-12)
+@dataclass(frozen=True)
+class _Component:
+    """One (signal, baseline) comparison: the camera pairs' times and the camera's ranks."""
+
+    signal: str
+    baseline_s: float
+    ta: np.ndarray
+    tb: np.ndarray
+    cam_ranks: np.ndarray
+
+    @property
+    def weight(self) -> float:
+        return float(len(self.ta))
 
 
 @dataclass(frozen=True)
 class _Problem:
-    cam: dict[str, np.ndarray]
-    weights: dict[str, float]
-    ta: np.ndarray
-    tb: np.ndarray
+    components: tuple[_Component, ...]
     head: _HeadSampler
-    trim: float
 
     def score(self, tau: float) -> float:
-        h = self.head.signals(self.ta + tau, self.tb + tau)
-        total = sum(self.weights.values())
-        return sum(w * _signal_score(self.cam[s], h[s], self.trim) for s, w in self.weights.items()) / total
+        total, acc, cache = 0.0, 0.0, {}
+        for c in self.components:
+            if c.baseline_s not in cache:
+                cache[c.baseline_s] = self.head.signals(c.ta + tau, c.tb + tau)
+            acc += c.weight * float(c.cam_ranks @ _ranks(cache[c.baseline_s][c.signal]))
+            total += c.weight
+        return acc / total
+
+    @property
+    def n_pairs(self) -> int:
+        return int(sum(len(c.ta) for c in self.components if c.signal == self.components[0].signal))
+
+
+def _pairs_inside(t_body, t_cam, usable, baseline_s, cfg: OffsetSearchConfig) -> np.ndarray:
+    """Camera pairs at ``baseline_s`` whose both times are inside the body recording at every offset
+    of the range, thinned evenly to ``max_pairs``."""
+    pairs = camera_pairs(t_cam, usable, baseline_s, cfg.max_baseline_factor)
+    lo, hi = cfg.range_s
+    pairs = pairs[(t_cam[pairs[:, 0]] + lo >= t_body[0]) & (t_cam[pairs[:, 1]] + hi <= t_body[-1])]
+    if len(pairs) > cfg.max_pairs:
+        pairs = pairs[np.linspace(0, len(pairs) - 1, cfg.max_pairs).round().astype(int)]
+    return pairs
 
 
 def _problem(t_body, R_head, z_head, t_cam, R_cam, z_cam, usable, cfg: OffsetSearchConfig) -> _Problem | str:
-    """The pairs and signals every candidate offset is scored on, or the reason there are none."""
-    pairs = camera_pairs(t_cam, usable, cfg.baseline_s, cfg.max_baseline_factor)
-    lo, hi = cfg.range_s
-    inside = (t_cam[pairs[:, 0]] + lo >= t_body[0]) & (t_cam[pairs[:, 1]] + hi <= t_body[-1])
-    pairs = pairs[inside]
-    if len(pairs) > cfg.max_pairs:
-        pairs = pairs[np.linspace(0, len(pairs) - 1, cfg.max_pairs).round().astype(int)]
-    if len(pairs) < cfg.min_pairs:
-        return (f"{len(pairs)} camera frame pairs {cfg.baseline_s} s apart inside the body "
-                f"recording for every offset in {cfg.range_s} s (need {cfg.min_pairs})")
-    i, j = pairs[:, 0], pairs[:, 1]
-    dt = t_cam[j] - t_cam[i]
-    cam = {"angular_speed": _angle(R_cam[i], R_cam[j]) / dt, "vertical_velocity": (z_cam[j] - z_cam[i]) / dt}
+    """The components every candidate offset is scored on, or the reason there are none."""
     head = _HeadSampler(t_body, R_head, z_head)
-    h0 = head.signals(t_cam[i] + 0.5 * (lo + hi), t_cam[j] + 0.5 * (lo + hi))
     floors = {"angular_speed": cfg.min_angular_speed_std_rad_s, "vertical_velocity": cfg.min_vertical_speed_std_m_s}
-    weights = {}
-    for s in cfg.signals:
-        spread = float(np.std(h0[s]))
-        if spread >= floors[s]:
-            weights[s] = min(spread / floors[s], 10.0)  # excitation, capped: no signal dominates alone
-    if not weights:
+    mid = 0.5 * (cfg.range_s[0] + cfg.range_s[1])
+    comps, most = [], 0
+    for b in cfg.baselines_s:
+        pairs = _pairs_inside(t_body, t_cam, usable, b, cfg)
+        most = max(most, len(pairs))
+        if len(pairs) < cfg.min_pairs:
+            continue
+        i, j = pairs[:, 0], pairs[:, 1]
+        dt = t_cam[j] - t_cam[i]
+        cam = {"angular_speed": _angle(R_cam[i], R_cam[j]) / dt, "vertical_velocity": (z_cam[j] - z_cam[i]) / dt}
+        h0 = head.signals(t_cam[i] + mid, t_cam[j] + mid)
+        comps += [_Component(sig, b, t_cam[i], t_cam[j], _ranks(cam[sig]))
+                  for sig in cfg.signals if np.std(h0[sig]) >= floors[sig]]
+    if most < cfg.min_pairs:
+        return (f"{most} camera frame pairs inside the body recording for every offset in "
+                f"{cfg.range_s} s at the baselines {cfg.baselines_s} s (need {cfg.min_pairs})")
+    if not comps:
         return ("the motion excites neither signal (head angular speed and vertical velocity "
                 "spread below their floors): the offset is not observable from this motion")
-    return _Problem(cam, weights, t_cam[i], t_cam[j], head, cfg.trim_share)
+    return _Problem(tuple(comps), head)
 
 
 def _local_maxima(s: np.ndarray) -> np.ndarray:
@@ -252,6 +277,7 @@ def estimate_time_offset(t_body: np.ndarray, R_head: np.ndarray, z_head: np.ndar
     elif sharp < cfg.min_sharpness:
         reason = (f"ambiguous: a second peak at {grid[others[0]]:+.3f} s scores {s2:.3f} against "
                   f"{s1:.3f} (sharpness {sharp:.2f} < {cfg.min_sharpness})")
-    log.debug("time offset %.4f s (score %.3f, second %.3f, median %.3f, signals %s, %d pairs)%s",
-              best, s1, s2, med, p.weights, len(p.ta), f": {reason}" if reason else "")
-    return OffsetEstimate(best, not reason, reason, s1, s2, med, sharp, grid, s, dict(p.weights), len(p.ta))
+    used = {f"{c.signal}@{c.baseline_s:g}s": c.weight for c in p.components}
+    log.debug("time offset %.4f s (score %.3f, second %.3f, median %.3f, components %s)%s",
+              best, s1, s2, med, used, f": {reason}" if reason else "")
+    return OffsetEstimate(best, not reason, reason, s1, s2, med, sharp, grid, s, used, p.n_pairs)
