@@ -6,21 +6,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.intervals import frames_in_interval
 from .context import _Context, _mean, _Report
 from .measures import contact_gaps, contact_point_in_object, pose_error
 
 _INTERACTION_KEYS = ("end_frame", "obj_end_pos_cm", "obj_end_rot_deg", "contact_gap_cm")
 
 
-def _interval_frames(t: np.ndarray, start: float, end: float) -> np.ndarray:
-    return np.flatnonzero((t >= start - 1e-9) & (t <= end + 1e-9))
-
-
 def _contact_frames(t: np.ndarray, intervals: list) -> np.ndarray:
     """The body frames (sorted, unique) that the contact ``intervals`` cover."""
     if not intervals:
         return np.zeros(0, np.int64)
-    return np.unique(np.concatenate([_interval_frames(t, iv.start, iv.end) for iv in intervals]))
+    return np.unique(np.concatenate([frames_in_interval(t, iv.start, iv.end) for iv in intervals]))
 
 
 def _interaction_entry(iv) -> dict:
@@ -38,7 +35,7 @@ def _interactions(c: _Context, name: str, T_est: np.ndarray, T_gt: np.ndarray | 
             continue
         it = out[i] = _interaction_entry(iv)
         ipath = f"interactions[{i}]"
-        idx = _interval_frames(c.t, iv.start, iv.end)
+        idx = frames_in_interval(c.t, iv.start, iv.end)
         if not len(idx):
             for key in _INTERACTION_KEYS:
                 rep.put(it, key, None, f"{ipath}.{key}", "the interval holds no body frame")
