@@ -14,6 +14,7 @@ when :attr:`SolveResult.capture_path` is set); reading a folder moves it back to
 from __future__ import annotations
 
 import json
+import logging
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -29,6 +30,8 @@ from .core.kinematics import forward_kinematics
 from .errors import CaptureError
 from .evaluation.types import Metrics, as_metrics, metrics_dict
 from .stats import SolveStats
+
+log = logging.getLogger(__name__)
 
 #: The key of ``stats.json``'s ``stats`` object that holds :attr:`SolveResult.capture_path`.
 CAPTURE_PATH_KEY = "capture_path"
@@ -267,7 +270,11 @@ def _read_result(root: Path) -> SolveResult:
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
             raise CaptureError(root / "config.toml", f"is not valid TOML ({e})") from None
     metrics = _json("metrics.json")
-    solver_stats = dict(stats.get("stats") or {})
+    solver_stats = stats.get("stats") or {}
+    if not isinstance(solver_stats, dict):
+        log.warning("%s: 'stats' is not a JSON object; the solver statistics are left out", root / "stats.json")
+        solver_stats = {}
+    solver_stats = dict(solver_stats)
     cap_path = solver_stats.pop(CAPTURE_PATH_KEY, None)
     return SolveResult(solver=str(stats.get("solver", "unknown")), capture_name=str(stats.get("capture", root.name)),
                        body=body, roles=roles, objects=objects, config=config,

@@ -42,6 +42,10 @@ def _num(x) -> float | None:
     return None if x is None else float(x)
 
 
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
+
+
 @dataclass(frozen=True)
 class RegistrationInfo:
     """What the registration step estimated (``estimated``: names among ``T_world_imu``,
@@ -59,7 +63,12 @@ class RegistrationInfo:
 
     @classmethod
     def from_dict(cls, d: Mapping) -> RegistrationInfo:
-        return cls(tuple(str(x) for x in d.get("estimated", ())), _num(d.get("camera_time_offset_s")))
+        """Raises ValueError unless ``d`` is what :meth:`to_dict` writes."""
+        est, off = d.get("estimated", ()), d.get("camera_time_offset_s")
+        if ("estimated" not in d or set(d) - {"estimated", "camera_time_offset_s"} or not isinstance(est, (list, tuple))
+                or not all(isinstance(x, str) for x in est) or ("camera_time_offset_s" in d and not _is_number(off))):
+            raise ValueError("not a registration record")
+        return cls(tuple(est), _num(off))
 
     def format(self) -> str:
         s = "registration estimated " + (", ".join(self.estimated) or "nothing")
@@ -95,8 +104,14 @@ class Calibration:
 
     @classmethod
     def from_dict(cls, d: Mapping) -> Calibration:
-        T = {k: (None if d.get(k) is None else np.asarray(d[k], dtype=np.float64))
-             for k in ("T_head_camera", "T_world_imu")}
+        """Raises ValueError unless ``d`` is what :meth:`to_dict` writes."""
+        names = [f.name for f in fields(cls)]
+        if set(d) != set(names) or not all(d[k] is None or _is_number(d[k]) for k in names if not k.startswith("T_")):
+            raise ValueError("not a calibration record")
+        T = {k: (None if d[k] is None else np.asarray(d[k])) for k in ("T_head_camera", "T_world_imu")}
+        if any(v is not None and (v.shape != (4, 4) or v.dtype.kind not in "fiu") for v in T.values()):
+            raise ValueError("not a calibration record")
+        T = {k: (None if v is None else v.astype(np.float64)) for k, v in T.items()}
         return cls(_num(d.get("camera_time_offset_s")), _num(d.get("camera_time_offset_registration_s")),
                    T["T_head_camera"], T["T_world_imu"], _num(d.get("head_camera_change_m")),
                    _num(d.get("head_camera_change_deg")), _num(d.get("world_imu_change_m")))
@@ -156,27 +171,16 @@ class SolveStats(Mapping):
 
     @classmethod
     def from_dict(cls, d: Mapping | None) -> SolveStats:
-        """Read the ``stats`` object of a ``stats.json`` (or a solver's dict); a key that is not a
-        field, or a field's key holding null, goes to ``extra``."""
+        """Read the ``stats`` object of a ``stats.json`` (or a solver's dict). A key that is not a
+        field, or a field's key holding null or a value of another type (a hand-edited file),
+        goes to ``extra`` as it is, so that the folder writes back the same JSON."""
         d = dict(d or {})
         kw: dict[str, Any] = {}
         for k in _FIELDS:
-            if d.get(k) is None:
-                continue
-            v = d.pop(k)
-            if k == "registration":
-                v = v if isinstance(v, RegistrationInfo) else RegistrationInfo.from_dict(v)
-            elif k == "calibration":
-                v = v if isinstance(v, Calibration) else Calibration.from_dict(v)
-            elif k in ("error_before", "error_after"):
-                v = dict(v)
-            elif k == "iterations":
-                v = int(v)
-            elif k == "wall_time_s":
-                v = float(v)
-            else:
-                v = str(v)
-            kw[k] = v
+            v = _typed_field(k, d.get(k))
+            if v is not None:
+                kw[k] = v
+                del d[k]
         return cls(**kw, extra=d)
 
     def with_wall_time(self, wall_time_s: float) -> SolveStats:
@@ -217,6 +221,27 @@ class SolveStats(Mapping):
         return NotImplemented
 
     __hash__ = None  # type: ignore[assignment]
+
+
+def _typed_field(key: str, v):
+    """``v`` as the type of field ``key``, or None when it is not of that type."""
+    if v is None:
+        return None
+    number = isinstance(v, (int, float)) and not isinstance(v, bool)
+    try:
+        if key == "registration":
+            return v if isinstance(v, RegistrationInfo) else RegistrationInfo.from_dict(v)
+        if key == "calibration":
+            return v if isinstance(v, Calibration) else Calibration.from_dict(v)
+    except (TypeError, ValueError, AttributeError, OverflowError):
+        return None
+    if key in ("error_before", "error_after"):
+        return dict(v) if isinstance(v, dict) else None
+    if key == "iterations":
+        return int(v) if isinstance(v, (int, np.integer)) and not isinstance(v, bool) else None
+    if key == "wall_time_s":
+        return float(v) if number else None
+    return v if isinstance(v, str) else None  # variant
 
 
 def _plain(x):

@@ -104,3 +104,16 @@ def test_result_wraps_dicts_and_capture_path(tmp_path):
     back = read_result(out)
     assert back.capture_path == tmp_path / "cap" and "capture_path" not in back.stats
     assert back.stats == res.stats and back.metrics == res.metrics
+
+
+@pytest.mark.parametrize("odd", [
+    {"iterations": "9"}, {"iterations": True}, {"wall_time_s": "1"}, {"variant": 3},
+    {"registration": {"estimated": "abc"}}, {"registration": {"estimated": [], "camera_time_offset_s": None}},
+    {"registration": [1, 2]}, {"registration": {"other": 1}},
+    {"calibration": {"T_head_camera": [[1]]}}, {"calibration": dict(GRAPH_STATS["calibration"], T_world_imu="x")},
+    {"error_before": [1, 2]}, {"iterations": 1e400},
+])
+def test_stats_odd_values_kept_as_they_are(odd):
+    """A hand-edited stats.json reads back and writes the same JSON (odd values stay in extra)."""
+    s = SolveStats.from_dict(odd)
+    assert s.to_dict() == odd and set(s.extra) == set(odd)
