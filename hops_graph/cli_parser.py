@@ -11,6 +11,13 @@ from typing import Callable
 Handler = Callable[[argparse.Namespace], int]
 
 
+def _add_force(s: argparse.ArgumentParser, kind: str) -> None:
+    """``--force``: replace ``--out`` when it is a folder of ``kind`` written before, nothing else."""
+    article = "an" if kind[0] in "aeiou" else "a"
+    s.add_argument("--force", action="store_true",
+                   help=f"replace --out if it is {article} {kind} folder written before (never any other folder)")
+
+
 def _add_validate(sub, func: Handler) -> None:
     s = sub.add_parser("validate", help="check a capture folder against the format and summarize it",
                        description="Validate a capture folder (format version 1) and print a summary. "
@@ -35,8 +42,7 @@ def _add_simulate(sub, func: Handler) -> None:
     s.add_argument("--config", default=None, metavar="FILE", help="TOML file of simulator settings")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override one setting, e.g. sensors.camera.outlier_rate=0.3 (repeatable)")
-    s.add_argument("--force", action="store_true",
-                   help="replace --out if it is a capture folder written before (never any other folder)")
+    _add_force(s, "capture")
     s.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     s.set_defaults(func=func)
 
@@ -48,8 +54,7 @@ def _add_run(sub, func: Handler) -> None:
     s.add_argument("capture", help="capture folder")
     s.add_argument("--solver", default="graph", help="graph (default), graph-window, hops, hps, hps-vol")
     s.add_argument("--out", required=True, help="result folder to write (a new or empty folder)")
-    s.add_argument("--force", action="store_true",
-                   help="replace --out if it is a result folder written before (never any other folder)")
+    _add_force(s, "result")
     s.add_argument("--config", default=None, metavar="FILE", help="TOML file of solver settings")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override one setting, e.g. camera.kernel=huber (graph) or head_tape.mode=converged (hops); repeatable")
@@ -80,8 +85,7 @@ def _add_import(sub, func: Handler) -> None:
                         "times; by default tum and aria camera clocks are shifted to start with the body), "
                         "role.ROLE=JOINT, model.NAME=FILE, object_name=NAME, motion=static|floor|hinge "
                         "(which apply depends on KIND; see hops_graph.io.importers)")
-    s.add_argument("--force", action="store_true",
-                   help="replace --out if it is a capture folder written before (never any other folder)")
+    _add_force(s, "capture")
     s.set_defaults(func=func)
 
 
@@ -98,8 +102,7 @@ def _add_export(sub, func: Handler) -> None:
     s.add_argument("--capture", default=None,
                    help="the capture (object models; default: the one the result names, or one found "
                         "in the demo or bench folder around the result)")
-    s.add_argument("--force", action="store_true",
-                   help="replace --out if it is an export folder written before (never any other folder)")
+    _add_force(s, "export")
     s.set_defaults(func=func)
 
 
