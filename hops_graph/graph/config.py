@@ -15,6 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+import numpy as np
+
 from factors.noise import Kernel
 
 from ..reference.anchors import AnchorConfig
@@ -34,6 +36,15 @@ class ImuConfig:
     vertical_m_per_sqrt_s: float = 0.01
     floor_deg: float = 0.05
     floor_m: float = 0.002
+
+    def step_sigma_rates(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The arguments of :func:`factors.imu.step_sigmas` in the root frame's axis order (tilt,
+        tilt, heading; horizontal, horizontal, vertical): rotation rates (3,) rad/sqrt(s), position
+        rates (3,) m/sqrt(s), rotation floors (3,) rad, position floors (3,) m."""
+        deg = np.pi / 180.0
+        rate_rot = np.array([self.tilt_deg_per_sqrt_s, self.tilt_deg_per_sqrt_s, self.heading_deg_per_sqrt_s]) * deg
+        rate_pos = np.array([self.horizontal_m_per_sqrt_s, self.horizontal_m_per_sqrt_s, self.vertical_m_per_sqrt_s])
+        return rate_rot, rate_pos, np.full(3, self.floor_deg * deg), np.full(3, self.floor_m)
 
 
 @dataclass(frozen=True)

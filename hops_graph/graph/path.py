@@ -26,8 +26,6 @@ from .config import CurvatureConfig, ImuConfig
 from .keys import ROOT, symbol
 from .lm import LMConfig, levenberg_marquardt
 
-DEG = np.pi / 180.0
-
 
 @dataclass(frozen=True)
 class PathGraphConfig:
@@ -72,10 +70,7 @@ def bend_path_graph(points_xy: np.ndarray, control_xy: np.ndarray, cfg: PathGrap
     stride = max(1, int(round(cfg.rate_hz / cfg.keyframe_hz)))
     kf = np.union1d(np.arange(0, n, stride), [n - 1])
     kt = t[kf]
-    ic = cfg.imu
-    rate_rot = np.array([ic.tilt_deg_per_sqrt_s, ic.tilt_deg_per_sqrt_s, ic.heading_deg_per_sqrt_s]) * DEG
-    rate_pos = np.array([ic.horizontal_m_per_sqrt_s, ic.horizontal_m_per_sqrt_s, ic.vertical_m_per_sqrt_s])
-    floor_rot, floor_pos = np.full(3, ic.floor_deg * DEG), np.full(3, ic.floor_m)
+    rate_rot, rate_pos, floor_rot, floor_pos = cfg.imu.step_sigma_rates()
     keys = [symbol(ROOT, k) for k in range(len(kf))]
     base = gtsam.NonlinearFactorGraph()
     values = gtsam.Values()

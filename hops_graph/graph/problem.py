@@ -198,19 +198,33 @@ def build_problem(capture: Capture, cfg: GraphConfig, reg: RegistrationResult) -
     b.var(p.key_head_camera, gtsam.Pose3(reg.T_head_camera))
     b.var(p.key_offset, np.array([float(reg.camera_time_offset_s)]))
 
-    wc, ic = cfg.world, cfg.imu
-    b.add("calibration", f_priors.pose_prior(p.key_world, W0, pose_sigmas(
-        [wc.prior_tilt_deg * DEG, wc.prior_tilt_deg * DEG, wc.prior_heading_deg * DEG],
-        [wc.prior_horizontal_m, wc.prior_horizontal_m, wc.prior_vertical_m])), kt[0])
-    cc = cfg.camera
-    b.add("calibration", f_priors.pose_prior(p.key_head_camera, reg.T_head_camera,
-                                             pose_sigmas(cc.head_camera_rot_deg * DEG, cc.head_camera_pos_m)), kt[0])
-    b.add("calibration", f_priors.vector_prior(p.key_offset, np.array([float(reg.camera_time_offset_s)]),
-                                               [cc.time_offset_s if cc.time_offset_s > 0 else 1e-9]), kt[0])
+    _calibration_priors(b, cfg, reg)
+    _body_chain(b, cfg)
+    _objects(b, capture, cfg, reg)
+    _contacts(b, capture, cfg)
+    _stamp_variables(p)
+    return p
 
-    rate_rot = np.array([ic.tilt_deg_per_sqrt_s, ic.tilt_deg_per_sqrt_s, ic.heading_deg_per_sqrt_s]) * DEG
-    rate_pos = np.array([ic.horizontal_m_per_sqrt_s, ic.horizontal_m_per_sqrt_s, ic.vertical_m_per_sqrt_s])
-    floor_rot, floor_pos = np.full(3, ic.floor_deg * DEG), np.full(3, ic.floor_m)
+
+def _calibration_priors(b: _Builder, cfg: GraphConfig, reg: RegistrationResult) -> None:
+    """The priors of X^WZ, X^IC and the time offset around the registration's values."""
+    p, wc, cc = b.p, cfg.world, cfg.camera
+    t0 = p.kt[0]
+    b.add("calibration", f_priors.pose_prior(p.key_world, reg.T_world_imu, pose_sigmas(
+        [wc.prior_tilt_deg * DEG, wc.prior_tilt_deg * DEG, wc.prior_heading_deg * DEG],
+        [wc.prior_horizontal_m, wc.prior_horizontal_m, wc.prior_vertical_m])), t0)
+    b.add("calibration", f_priors.pose_prior(p.key_head_camera, reg.T_head_camera,
+                                             pose_sigmas(cc.head_camera_rot_deg * DEG, cc.head_camera_pos_m)), t0)
+    b.add("calibration", f_priors.vector_prior(p.key_offset, np.array([float(reg.camera_time_offset_s)]),
+                                               [cc.time_offset_s if cc.time_offset_s > 0 else 1e-9]), t0)
+
+
+def _body_chain(b: _Builder, cfg: GraphConfig) -> None:
+    """Per keyframe the root-head link, the IMU step from the previous root, a tie of the root to
+    X^WZ every ``world.tie_every_s``; the curvature of three consecutive roots."""
+    p, wc = b.p, cfg.world
+    kf, kt, Tz_root, Tz_head, K = p.kf, p.kt, p.Tz_root, p.Tz_head, len(p.kf)
+    rate_rot, rate_pos, floor_rot, floor_pos = cfg.imu.step_sigma_rates()
     link_sig = pose_sigmas(cfg.link.rot_deg * DEG, cfg.link.pos_m)
     tie_sig = pose_sigmas([wc.tie_tilt_deg * DEG, wc.tie_tilt_deg * DEG, wc.tie_heading_deg * DEG],
                           [wc.tie_horizontal_m, wc.tie_horizontal_m, wc.tie_vertical_m])
@@ -233,11 +247,6 @@ def build_problem(capture: Capture, cfg: GraphConfig, reg: RegistrationResult) -
             b.add("curvature", f_curvature.curvature_factor(
                 int(p.root_keys[k - 1]), int(p.root_keys[k]), int(p.root_keys[k + 1]),
                 Tz_root[kf[k - 1:k + 2], :3, 3], float(psi[k]), noise), kt[k + 1])
-
-    _objects(b, capture, cfg, reg)
-    _contacts(b, capture, cfg)
-    _stamp_variables(p)
-    return p
 
 
 def _objects(b: _Builder, capture: Capture, cfg: GraphConfig, reg: RegistrationResult) -> None:
