@@ -19,13 +19,7 @@ def forward_kinematics(parents: np.ndarray, offsets: np.ndarray, local_rotvec: n
     ``parents`` (J,), ``offsets`` (J,3) m in the parent's frame, ``local_rotvec`` (N,J,3) rad,
     ``root_translation`` (N,3) m. A single frame may be passed without the leading axis.
     """
-    rv = np.asarray(local_rotvec, dtype=np.float64)
-    tr = np.asarray(root_translation, dtype=np.float64)
-    single = rv.ndim == 2
-    if single:
-        rv, tr = rv[None], tr[None]
-    R_local = rotvec_to_matrix(rv)
-    return _fk_from_matrices(np.asarray(parents), np.asarray(offsets, np.float64), R_local, tr, single)
+    return forward_kinematics_matrices(parents, offsets, rotvec_to_matrix(local_rotvec), root_translation)
 
 
 def forward_kinematics_matrices(parents: np.ndarray, offsets: np.ndarray, R_local: np.ndarray,
