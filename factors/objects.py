@@ -28,10 +28,3 @@ def object_step_factor(key_a: int, key_b: int, sigmas: np.ndarray):
     import gtsam
 
     return gtsam.BetweenFactorPose3(key_a, key_b, gtsam.Pose3(), diagonal(sigmas))
-
-
-def weak_prior(key: int, T: np.ndarray, sigmas: np.ndarray):
-    """A very loose prior that only fixes the gauge of a variable nothing else pins."""
-    import gtsam
-
-    return gtsam.PriorFactorPose3(key, gtsam.Pose3(T), diagonal(sigmas))

@@ -2,7 +2,7 @@
 
 - :func:`pose_prior`: a Pose3 near ``T`` (GTSAM's C++ ``PriorFactorPose3``, residual
   ``Log(T^-1 X)`` in the local frame, sigmas rotation first, rad then m): the calibration priors
-  on X^WZ and X^IC, the plane of the path graph;
+  on X^WZ and X^IC, the weak gauge priors of the object poses, the plane of the path graph;
 - :func:`vector_prior`: a vector near ``value`` (``PriorFactorVector``): the camera-IMU time
   offset (s);
 - :func:`point_prior`: a Point3 near ``value`` with one isotropic sigma (``PriorFactorPoint3``,

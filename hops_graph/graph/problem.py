@@ -275,7 +275,7 @@ def _objects(b: _Builder, capture: Capture, cfg: GraphConfig, reg: RegistrationR
             key = b.var(symbol(REST, n_rest), gtsam.Pose3(init[j]))
             n_rest += 1
             rest_keys.append(key)
-            b.add("gauge", f_objects.weak_prior(key, init[j], gauge_sig), 0.0)
+            b.add("gauge", f_priors.pose_prior(key, init[j], gauge_sig), 0.0)
         keys = np.zeros(K, np.int64)
         frames = p.kf
         ends = np.array([ep.e for ep in eps], np.int64)
@@ -290,7 +290,7 @@ def _objects(b: _Builder, capture: Capture, cfg: GraphConfig, reg: RegistrationR
                 for m, k in enumerate(inside):
                     keys[k] = b.var(symbol(OBJECT, n_obj), gtsam.Pose3(T_init[m]))
                     n_obj += 1
-                    b.add("gauge", f_objects.weak_prior(int(keys[k]), T_init[m], gauge_sig), p.kt[k])
+                    b.add("gauge", f_priors.pose_prior(int(keys[k]), T_init[m], gauge_sig), p.kt[k])
             chain = np.flatnonzero((frames >= ep.s) & (frames <= ep.e))
             for k0, k1 in zip(chain[:-1], chain[1:]):
                 if keys[k0] != keys[k1]:
