@@ -36,3 +36,25 @@ def test_importer_refuses_a_ply_header_bomb(tmp_path):
     path.write_bytes(b"ply\nformat ascii 1.0\nelement vertex 100000000\nproperty float x\nend_header\n1\n")
     with pytest.raises(CaptureError, match="is truncated"):
         read_model(path)
+
+
+def test_body_fk_takes_any_stream_with_the_four_fields():
+    from types import SimpleNamespace
+
+    from hops_graph.core.kinematics import body_fk, forward_kinematics
+    from hops_graph.core.skeleton import default_skeleton
+
+    sk = default_skeleton()
+    rng = np.random.default_rng(0)
+    s = SimpleNamespace(parents=sk.parents, offsets=sk.offsets, local_rotvec=rng.normal(size=(4, sk.n_joints, 3)),
+                        root_translation=rng.normal(size=(4, 3)))
+    for a, b in zip(body_fk(s), forward_kinematics(s.parents, s.offsets, s.local_rotvec, s.root_translation)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_sensor_names_still_importable_from_sim_sensors():
+    from hops_graph.sim import camera, imu, sensors
+
+    assert sensors.simulate_imu is imu.simulate_imu and sensors.imu_drift is imu.imu_drift
+    assert sensors.simulate_camera is camera.simulate_camera
+    assert callable(sensors.simulate_sensors) and callable(sensors.simulate_contacts)
