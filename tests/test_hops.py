@@ -12,8 +12,9 @@ from hops_graph.core.capture import BodyStream, read_capture
 from hops_graph.errors import SolverError
 from hops_graph.core.geometry import make_pose, rot_z, yaw_of
 from hops_graph.reference.hops import (HopsConfig, apply_xy_correction, arm_chain_joints, body_in_world,
-                             interpolate_poses_linear, interval_frames, project_on_hinge_circle,
+                             interpolate_poses_linear, project_on_hinge_circle,
                              relocate_hands, solve_reference)
+from hops_graph.core.intervals import interval_frames
 from hops_graph.core.kinematics import body_fk
 from hops_graph.pipeline import solve
 from hops_graph.core.skeleton import default_skeleton

@@ -32,6 +32,7 @@ import numpy as np
 
 from ..core.capture import Capture
 from ..core.geometry import matrix_to_rotvec, yaw_of
+from ..core.intervals import frames_in_interval
 from ..core.kinematics import body_fk
 from ..evaluation.metrics import contact_gaps, contact_point_in_object
 from ..result import SolveResult
@@ -74,10 +75,6 @@ def _pyplot():
     import matplotlib.pyplot as plt
 
     return plt
-
-
-def _interval_frames(t: np.ndarray, start: float, end: float) -> np.ndarray:
-    return np.flatnonzero((t >= start - 1e-9) & (t <= end + 1e-9))
 
 
 def _object_angle(T: np.ndarray, axis: np.ndarray | None) -> np.ndarray:
@@ -248,7 +245,7 @@ def _plot_contact_gap(f: _Figures) -> None:
     fig, ax = f.plt.subplots(figsize=(9, 3.2))
     labelled = set()
     for iv in ivs:
-        idx = _interval_frames(t, iv.start, iv.end)
+        idx = frames_in_interval(t, iv.start, iv.end)
         if not len(idx):
             continue
         ax.axvspan(t[idx[0]], t[idx[-1]], color="0.9")

@@ -172,7 +172,7 @@ def _body_at_frames(p: Problem, root_kf: np.ndarray) -> BodyStream:
 def hand_offsets_at_frames(p: Problem, offsets: dict) -> dict[str, np.ndarray]:
     """Per hand role, the offset (N,3) in the root frame at every body frame: interpolated between
     the contact keyframes, faded in and out over ``contact.blend_s`` outside each interval."""
-    from ..reference.hops import interval_frames
+    from ..core.intervals import interval_frames
 
     t = p.capture.body.t
     N = len(t)

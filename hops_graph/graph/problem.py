@@ -129,7 +129,7 @@ def imu_body_poses(capture: Capture) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 def merge_episodes(capture: Capture) -> dict[str, list[Episode]]:
     """Per object, its contact intervals merged where they overlap, in time order."""
-    from ..reference.hops import interval_frames
+    from ..core.intervals import interval_frames
 
     t = capture.body.t
     out: dict[str, list[Episode]] = {name: [] for name in capture.objects}
@@ -338,7 +338,7 @@ def _anchor_factors(b: _Builder, name, obj, eps, rest_keys, anchors, cfg: GraphC
 
 def _contacts(b: _Builder, capture: Capture, cfg: GraphConfig) -> None:
     p, cc = b.p, cfg.contact
-    from ..reference.hops import interval_frames
+    from ..core.intervals import interval_frames
 
     K = len(p.kf)
     n_c = n_d = 0

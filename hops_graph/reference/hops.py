@@ -35,6 +35,8 @@ from typing import Literal
 import numpy as np
 
 from ..core.capture import BodyStream, Capture, ContactInterval
+from ..core.intervals import interval_frames
+from ..core.kinematics import body_fk as fk
 from ..errors import SolverError
 from ..result import SolveResult
 from ..stats import RegistrationInfo, SolveStats
@@ -45,7 +47,7 @@ from .config import HopsConfig
 from .pose_bend import PoseBendConfig, run_pose_bend
 from .registration import RegistrationResult, register
 from .steps import (_bend, apply_xy_correction, arm_chain_joints, body_in_world,
-                    camera_head_controls, fk, interpolate_poses_linear, interval_frames,
+                    camera_head_controls, interpolate_poses_linear,
                     project_on_hinge_circle, relocate_hands, spread_offset)
 from .tape import BendResult
 from .tracking import track_object

@@ -10,9 +10,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation, Slerp
 
-from ..core.capture import BodyStream, Capture, ContactInterval
+from ..core.capture import BodyStream, Capture
 from ..core.geometry import make_pose, matrix_to_rotvec, nearest_index, rot_z, rotvec_to_matrix
-from ..core.kinematics import body_fk as fk  # noqa: F401  (reference.hops imports fk from here)
 from .registration import RegistrationResult
 from .tape import TapeConfig, run_tape
 
@@ -112,15 +111,6 @@ def interpolate_poses_linear(T_a: np.ndarray, T_b: np.ndarray, n: int) -> np.nda
     R = slerp(s).as_matrix()
     p = (1 - s)[:, None] * T_a[:3, 3] + s[:, None] * T_b[:3, 3]
     return make_pose(R, p)
-
-
-def interval_frames(t: np.ndarray, c: ContactInterval) -> tuple[int, int]:
-    """First and last body frame inside a contact interval (inclusive)."""
-    s = int(np.searchsorted(t, c.start, side="left"))
-    e = int(np.searchsorted(t, c.end, side="right")) - 1
-    s = min(max(s, 0), len(t) - 1)
-    e = min(max(e, s), len(t) - 1)
-    return s, e
 
 
 def project_on_hinge_circle(points: np.ndarray, point: np.ndarray, axis: np.ndarray, radius: float) -> np.ndarray:
