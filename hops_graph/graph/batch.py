@@ -34,6 +34,7 @@ from .camera import camera_factors, gated_inside
 from .problem import FAMILIES, Problem, build_problem, se3_interpolate
 from ..core.kinematics import forward_kinematics
 from .lm import levenberg_marquardt
+from .offset import settle_stage
 from ..reference.registration import register
 from ..result import SolveResult
 from ..stats import Calibration, RegistrationInfo, SolveStats
@@ -302,6 +303,14 @@ def camera_inlier_share(factors, values, width: float) -> float | None:
     return inl / len(cams)
 
 
+def record_stage(stages: list[dict], res, kernel: str) -> None:
+    """Append a kernel stage's record (``stats.extra["stages"]``) and log it."""
+    stages.append({"kernel": kernel, "iterations": res.iterations, "error_before": res.error_before,
+                   "error_after": res.error_after, "converged": res.converged, "time_s": res.time_s})
+    log.info("graph: stage %d (%s) %d iterations, error %.4g -> %.4g in %.2f s", len(stages), kernel,
+             res.iterations, res.error_before, res.error_after, res.time_s)
+
+
 def prepare(capture: Capture, cfg: GraphConfig, solver: str = "graph") -> tuple[Problem, dict[str, float]]:
     """What both graph solvers start from: the inputs checked, the reference registration, the
     problem built; and the time of each step (s). Refuses a capture none of whose gated camera
@@ -343,29 +352,28 @@ def solve_graph(capture: Capture, cfg: GraphConfig) -> SolveResult:
     name = f"warm start ({first_kernel} stage)" if warm else f"{first_kernel} stage"
     with solver_stage("graph", name, p):
         res = levenberg_marquardt(graph, values, cfg.lm, label=f"graph {first_kernel}")
-    stages.append({"kernel": first_kernel, "iterations": res.iterations, "error_before": res.error_before,
-                   "error_after": res.error_after, "converged": res.converged, "time_s": res.time_s})
-    log.info("graph: stage 1 (%s) %d iterations, error %.4g -> %.4g in %.2f s", first_kernel, res.iterations,
-             res.error_before, res.error_after, res.time_s)
+        res, cams, graph, moves = settle_stage(p, cfg, res, cams, graph, float(reg.camera_time_offset_s),
+                                               first_kernel, cc.warm_start_per_keyframe if warm else None, whole_graph)
+    record_stage(stages, res, first_kernel)
     final = p.factors + cams
     if first_kernel != cc.kernel:
         with solver_stage("graph", f"{cc.kernel} stage", p):
             tau = float(res.values.atVector(p.key_offset)[0])
             cams = camera_factors(p, tau, cc.kernel)
-            final = p.factors + cams
-            graph = whole_graph(final)
+            graph = whole_graph(p.factors + cams)
             res = levenberg_marquardt(graph, res.values, cfg.lm, label=f"graph {cc.kernel}")
-        stages.append({"kernel": cc.kernel, "iterations": res.iterations, "error_before": res.error_before,
-                       "error_after": res.error_after, "converged": res.converged, "time_s": res.time_s})
-        log.info("graph: stage 2 (%s) %d iterations, error %.4g -> %.4g in %.2f s", cc.kernel, res.iterations,
-                 res.error_before, res.error_after, res.time_s)
+            res, cams, graph, more = settle_stage(p, cfg, res, cams, graph, tau, cc.kernel, None, whole_graph)
+            final, moves = p.factors + cams, moves + more
+        record_stage(stages, res, cc.kernel)
     t3 = time.perf_counter()
     times["solve"] = t3 - t2
     fams = family_graphs(final)
     extra["stages"] = stages
+    if cc.offset_model != "first_order":
+        extra["offset_reattachments"] = moves
     extra["camera_inlier_share"] = camera_inlier_share(final, res.values, cc.kernel_width)
     stats = SolveStats(registration=RegistrationInfo(tuple(reg.estimated)),
-                       iterations=int(sum(s["iterations"] for s in stages)),
+                       iterations=int(sum(s["iterations"] for s in stages) + sum(m["iterations"] for m in moves)),
                        error_before=family_errors(fams, values), error_after=family_errors(fams, res.values),
                        calibration=calibration_stats(p, res.values), extra=extra)
     root_kf, obj_kf, offs = keyframe_estimates(p, res.values)

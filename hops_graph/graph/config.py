@@ -23,6 +23,8 @@ from ..reference.anchors import AnchorConfig
 from ..reference.registration_config import RegistrationConfig
 from .lm import LMConfig
 
+OffsetModel = Literal["first_order", "reattach"]
+
 
 @dataclass(frozen=True)
 class ImuConfig:
@@ -90,7 +92,14 @@ class CameraConfig:
     ``head_camera_rot_deg``, ``head_camera_pos_m``: prior on X^IC
     around the registration's value; ``time_offset_s``: prior sigma of the camera-IMU time offset
     around the registration's value (0 keeps it fixed); ``max_per_keyframe``: use at most this
-    many localizations per keyframe (0 = all)."""
+    many localizations per keyframe (0 = all).
+
+    The time offset's model in the batch solve (:mod:`hops_graph.graph.offset`):
+    ``offset_model`` ``"first_order"`` attaches the localizations at the registration's offset
+    and again, once, at the warm start's (the factors' first-order term covers the rest);
+    ``"reattach"`` also re-attaches them after a stage whenever the offset has moved more than
+    ``offset_reattach_frames`` camera frames from the value they were attached at, and solves
+    the stage again, at most ``offset_reattach_max`` times per stage."""
 
     gate: float = 0.5
     rot_deg: float = 1.5
@@ -104,6 +113,9 @@ class CameraConfig:
     head_camera_pos_m: float = 0.1
     time_offset_s: float = 0.5
     max_per_keyframe: int = 0
+    offset_model: OffsetModel = "first_order"
+    offset_reattach_frames: float = 0.25
+    offset_reattach_max: int = 4
 
 
 @dataclass(frozen=True)
