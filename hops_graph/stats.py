@@ -50,31 +50,64 @@ def _is_number(x) -> bool:
 class RegistrationInfo:
     """What the registration step estimated (``estimated``: names among ``T_world_imu``,
     ``T_head_camera``, ``camera_time_offset``) and, for the reference solvers, the camera time
-    offset it found (s; None when the solver does not report it)."""
+    offset it found (s; None when the solver does not report it). ``motion``: with
+    ``registration.method = "motion"`` only (else None, and not written), what the motion-based
+    calibration found and could not tell (a plain dict,
+    :meth:`hops_graph.reference.motion_registration.MotionCalibration.to_stats`): ``method``, the
+    offset's ``confident``/``used``/``sharpness``/``reason``, and per direction of the head frame
+    whether X^IC is ``observable`` there (``describe`` one line)."""
 
     estimated: tuple[str, ...] = ()
     camera_time_offset_s: float | None = None
+    motion: dict | None = None
+
+    @classmethod
+    def of(cls, reg, with_offset: bool = False) -> RegistrationInfo:
+        """The record of a :class:`~hops_graph.reference.registration.RegistrationResult` ``reg``
+        (its offset only ``with_offset``; its ``motion`` record when it has one)."""
+        m = getattr(reg, "motion", None)
+        return cls(tuple(reg.estimated), float(reg.camera_time_offset_s) if with_offset else None,
+                   None if m is None else m.to_stats())
 
     def to_dict(self) -> dict:
         d: dict[str, Any] = {"estimated": list(self.estimated)}
         if self.camera_time_offset_s is not None:
             d["camera_time_offset_s"] = self.camera_time_offset_s
+        if self.motion is not None:
+            d["motion"] = dict(self.motion)
         return d
 
     @classmethod
     def from_dict(cls, d: Mapping) -> RegistrationInfo:
         """Raises ValueError unless ``d`` is what :meth:`to_dict` writes."""
-        est, off = d.get("estimated", ()), d.get("camera_time_offset_s")
-        if ("estimated" not in d or set(d) - {"estimated", "camera_time_offset_s"} or not isinstance(est, (list, tuple))
-                or not all(isinstance(x, str) for x in est) or ("camera_time_offset_s" in d and not _is_number(off))):
+        est, off, mot = d.get("estimated", ()), d.get("camera_time_offset_s"), d.get("motion")
+        if ("estimated" not in d or set(d) - {"estimated", "camera_time_offset_s", "motion"}
+                or not isinstance(est, (list, tuple)) or not all(isinstance(x, str) for x in est)
+                or ("camera_time_offset_s" in d and not _is_number(off))
+                or ("motion" in d and not isinstance(mot, Mapping))):
             raise ValueError("not a registration record")
-        return cls(tuple(est), _num(off))
+        return cls(tuple(est), _num(off), None if mot is None else dict(mot))
 
     def format(self) -> str:
         s = "registration estimated " + (", ".join(self.estimated) or "nothing")
         if self.camera_time_offset_s is not None:
             s += f" (camera time offset {self.camera_time_offset_s:.3f} s)"
+        if self.motion is not None:
+            s += _format_motion(self.motion)
         return s
+
+
+def _format_motion(m: Mapping) -> str:
+    """The motion record's line parts: the offset's confidence and X^IC's observability."""
+    s = "; method motion"
+    off = m.get("camera_time_offset")
+    if isinstance(off, Mapping):
+        s += (f": offset from the motion {'used' if off.get('used') else 'NOT used (' + str(off.get('reason')) + ')'}"
+              f", sharpness {off.get('sharpness')}")
+    he = m.get("T_head_camera")
+    if isinstance(he, Mapping):
+        s += f"; X^IC {he.get('describe') or he.get('reason')}"
+    return s
 
 
 @dataclass(frozen=True, eq=False)

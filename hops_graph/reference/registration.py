@@ -54,12 +54,18 @@ step C stays there. ``sync_lever_arm=True`` (not in the paper) adds, after A, a 
 squares for the offset and the lever arm (:func:`sync_time_offset_and_lever_arm`); the preset
 ``PRESETS["accurate"]`` turns it on with X^IC averaged over every inlier frame. The defaults
 (``PRESETS["paper"]``) keep the paper's rules so that the reference stays the paper's.
+
+``method="motion"`` (issue 12, not in the paper; :mod:`~hops_graph.reference.motion_registration`):
+before A, the offset from the camera's and the head's angular speed and vertical velocity; when
+confident, A-D run at that one offset (as when ``calib.json`` gives it, but it stays estimated),
+else on the paper's grid. After D, X^IC by hand-eye calibration where the motion makes it
+observable (the paper's elsewhere), and (E) X^WZ refit on the head positions that X^IC gives.
 """
 from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -69,6 +75,7 @@ from ..core.kinematics import body_fk
 from ..errors import SolverError
 from .camera_mount import head_from_camera, mean_head_camera, select_closest_frames
 from .lever_arm_sync import LeverArmSync, sync_time_offset_and_lever_arm
+from .motion_registration import MotionCalibration, motion_head_camera, motion_time_offset
 from .registration_config import RegistrationConfig
 from .time_offset import Registration, body_frame_step, offset_grid, register_imu_to_world
 
@@ -91,7 +98,8 @@ class RegistrationResult:
     X^WZ if ``calib.json`` holds one); ``coarse`` the step-A registration when a refinement
     followed; ``head_camera_frames`` the camera frame indices whose per-frame X^IC were averaged
     (None if X^IC was given); ``runtime_s`` wall time of the step; ``lever_arm_sync`` the last
-    round of the lever-arm time sync (``sync_lever_arm=True`` only).
+    round of the lever-arm time sync (``sync_lever_arm=True`` only); ``motion`` what the motion
+    method found and could not tell (``method="motion"`` only, else None).
     """
 
     T_world_imu: np.ndarray
@@ -105,6 +113,7 @@ class RegistrationResult:
     runtime_s: float = 0.0
     config: RegistrationConfig = field(default_factory=RegistrationConfig)
     lever_arm_sync: LeverArmSync | None = None
+    motion: MotionCalibration | None = None
 
     def calibration(self) -> Calibration:
         """The three values as a :class:`~hops_graph.core.capture.Calibration` (for ``calib.json``)."""
@@ -147,12 +156,17 @@ def register(capture: Capture, config: RegistrationConfig | None = None) -> Regi
     t0 = time.perf_counter()
     gated = _gated(capture, cfg)
     inp = _inputs(capture, cfg, gated)
+    motion = None
+    if cfg.method == "motion":
+        inp, motion = _motion_offset_stage(inp)
     coarse = frames = sync = None
     if inp.given["T_head_camera"] is not None:
         # A with head positions straight away: C~_t (X^IC)^-1 is the head pose seen by the camera
         reg = _xy_stage(inp, head_from_camera(inp.T_wc, inp.given["T_head_camera"]), inp.offsets, True)
     else:
         reg, coarse, frames, sync, X_ic = _estimate_head_camera_stages(inp)   # A-D
+        if motion is not None:
+            reg, X_ic, motion = _motion_head_camera_stage(inp, reg, X_ic, motion)
     given = inp.given
     T_world_imu = (np.asarray(given["T_world_imu"], np.float64) if given["T_world_imu"] is not None
                    else reg.T_world_imu)
@@ -167,7 +181,7 @@ def register(capture: Capture, config: RegistrationConfig | None = None) -> Regi
              ", ".join(estimated) or "nothing", ", ".join(k for k in _KEYS if k not in estimated) or "nothing",
              offset, reg.n_inliers, int(gated.sum()), reg.rms_m, dt)
     return RegistrationResult(T_world_imu, X_ic, offset, estimated, gated, reg, coarse, frames, dt, cfg,
-                              sync)
+                              sync, motion)
 
 
 def _gated(capture: Capture, cfg: RegistrationConfig) -> np.ndarray:
@@ -258,3 +272,25 @@ def _lever_arm_stage(inp: _Inputs, reg: Registration) -> tuple[Registration, Lev
         heads = T_wc[:, :3, 3] - np.einsum("mij,j->mi", T_wh[:, :3, :3], sync.p_head_camera)
         reg = _xy_stage(inp, heads, np.array([sync.time_offset_s]), True)
     return reg, sync
+
+
+def _motion_offset_stage(inp: _Inputs) -> tuple[_Inputs, MotionCalibration]:
+    """``method="motion"``, before A: the offset from the motion; when confident, the offset grid
+    collapses to it (as when ``calib.json`` gives it, but it stays estimated)."""
+    if inp.given["camera_time_offset"] is not None:
+        return inp, MotionCalibration(None, False)
+    est = motion_time_offset(inp.t_body, inp.T_imu_head, inp.t_cam, inp.T_wc, inp.gated, inp.cfg)
+    if not est.confident:
+        return inp, MotionCalibration(est, False)
+    return replace(inp, offsets=np.array([float(est.offset_s)])), MotionCalibration(est, True)
+
+
+def _motion_head_camera_stage(inp: _Inputs, reg: Registration, X_prior: np.ndarray, motion: MotionCalibration
+                              ) -> tuple[Registration, np.ndarray, MotionCalibration]:
+    """``method="motion"``, after D: X^IC by hand-eye where observable (the paper's elsewhere),
+    then X^WZ refit on the head positions that X^IC gives, at the offset found (E)."""
+    X_ic, fit, why = motion_head_camera(inp.t_body, inp.T_imu_head, inp.t_cam, inp.T_wc, inp.gated,
+                                        reg.time_offset_s, X_prior, inp.cfg)
+    if fit is not None and (inp.given["T_world_imu"] is None):
+        reg = _xy_stage(inp, head_from_camera(inp.T_wc, X_ic), np.array([reg.time_offset_s]), True)  # E
+    return reg, X_ic, replace(motion, hand_eye=fit, T_head_camera_prior=X_prior, hand_eye_reason=why)

@@ -2,12 +2,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
 from ..core.capture import CONFIDENCE_GATE
 from ..errors import ConfigError
 from .time_offset import Score, ZMode
+
+#: ``registration.method``: the paper's registration, or the motion-based calibration (issue 12).
+Method = Literal["paper", "motion"]
 
 
 @dataclass(frozen=True)
@@ -78,6 +82,21 @@ class RegistrationConfig:
     the offset. Without it, a camera ahead of the head joint biases the offset by about
     lever / walking speed (measured: 0.08 s with a 9 cm lever at 0.8 m/s; with it, under one
     body frame).
+
+    ``method``: ``"paper"`` (default, the faithful reference) runs the steps above.
+    ``"motion"`` (issue 12, :mod:`~hops_graph.reference.motion_registration`) first estimates the
+    time offset from the angular speed and vertical velocity of camera and head
+    (:mod:`hops_graph.calibration.time_offset`); when its peak is confident the XY registration
+    runs at that one offset (still reported as estimated), otherwise the paper's grid search runs
+    and the reason is logged and recorded. X^IC from steps B-D is then the prior of a hand-eye fit
+    (:mod:`hops_graph.calibration.hand_eye`) that replaces it only in the directions the motion
+    makes observable. Its settings (ignored by ``"paper"``):
+    ``motion_offset_min_sharpness`` the peak-to-second-peak ratio of the offset's correlation
+    below which it is not trusted (default 1.5, the estimator's); ``hand_eye_pair_gap_s`` the time
+    between the two frames of a hand-eye motion pair, s (default 1 s: long enough to turn, short
+    enough for the IMU's drift); ``hand_eye_max_sigma_rotation_deg`` /
+    ``hand_eye_max_sigma_translation_m`` the largest predicted sigma of a component of X^IC that
+    still counts as observable (default 1 deg / 0.02 m, the issue's accuracy targets).
     """
 
     gate: float = CONFIDENCE_GATE
@@ -95,6 +114,11 @@ class RegistrationConfig:
     refine_span_s: float = 0.1
     sync_lever_arm: bool = False
     seed: int = 0
+    method: Method = "paper"
+    motion_offset_min_sharpness: float = 1.5
+    hand_eye_pair_gap_s: float = 1.0
+    hand_eye_max_sigma_rotation_deg: float = 1.0
+    hand_eye_max_sigma_translation_m: float = 0.02
 
     def __post_init__(self):
         def bad(name, rule):
@@ -125,6 +149,16 @@ class RegistrationConfig:
             bad("k", "must be >= 1, or None for every inlier frame")
         if self.refine_span_s < 0:
             bad("refine_span_s", "must be >= 0 s")
+        if self.method not in ("paper", "motion"):
+            bad("method", "must be 'paper' or 'motion'")
+        if not self.motion_offset_min_sharpness >= 1.0:
+            bad("motion_offset_min_sharpness", "must be >= 1 (the peak against the second peak)")
+        if not self.hand_eye_pair_gap_s > 0:
+            bad("hand_eye_pair_gap_s", "must be > 0 s")
+        if not self.hand_eye_max_sigma_rotation_deg > 0:
+            bad("hand_eye_max_sigma_rotation_deg", "must be > 0 deg")
+        if not self.hand_eye_max_sigma_translation_m > 0:
+            bad("hand_eye_max_sigma_translation_m", "must be > 0 m")
 
 
 #: Named settings. ``"paper"``: the defaults, supp. 7.2 as written (K=5 closest frames, offset
