@@ -42,6 +42,7 @@ def method_summary(rows: list[dict], m: str) -> dict:
     s = {"n": len(ok), "failed": len(rows) - len(ok),
          "offset_excited_frames": _stats([r[f"{m}_offset_err_frames"] for r in exc], OFFSET_TOL_FRAMES),
          "offset_all_frames": _stats([r[f"{m}_offset_err_frames"] for r in ok], OFFSET_TOL_FRAMES),
+         "offset_excited_within_1_frame": _stats([r[f"{m}_offset_err_frames"] for r in exc], 1.0).get("share_within"),
          "rot_obs_deg": _stats([r[f"{m}_rot_err_obs_deg"] for r in obs], ROT_TOL_DEG),
          "trans_obs_m": _stats([r[f"{m}_trans_err_obs_m"] for r in obs], TRANS_TOL_M),
          "xic_obs_share_within": float(np.mean(both)) if both else None,
@@ -71,15 +72,18 @@ def _pct(v) -> str:
 
 
 def _headline(summary: dict) -> list[str]:
-    lines = ["| method | offset within 1/2 frame (excited) | offset err median / p95 (frames, excited) | "
-             "offset within 1/2 frame (all) | X^IC within 1 deg and 2 cm (observable) | rot err obs median / p95 "
+    lines = ["| method | offset within 1/2 frame (excited) | within 1 frame (excited) | offset err median / p95 "
+             "(frames, excited) | offset within 1/2 frame (all) | X^IC within 1 deg / 2 cm / both (observable) | "
+             "rot err obs median / p95 "
              "(deg) | trans err obs median / p95 (cm) | rot / trans err all components, median (deg / cm) | "
-             "failed |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "failed |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for m, s in summary["methods"].items():
         oe, oa, ro, to = s["offset_excited_frames"], s["offset_all_frames"], s["rot_obs_deg"], s["trans_obs_m"]
         lines.append(
-            f"| {m} | {_pct(oe.get('share_within'))} of {oe['n']} | {_f(oe.get('median'))} / {_f(oe.get('p95'))} | "
-            f"{_pct(oa.get('share_within'))} of {oa['n']} | {_pct(s['xic_obs_share_within'])} of {ro['n']} | "
+            f"| {m} | {_pct(oe.get('share_within'))} of {oe['n']} | {_pct(s['offset_excited_within_1_frame'])} | "
+            f"{_f(oe.get('median'))} / {_f(oe.get('p95'))} | {_pct(oa.get('share_within'))} of {oa['n']} | "
+            f"{_pct(ro.get('share_within'))} / {_pct(to.get('share_within'))} / {_pct(s['xic_obs_share_within'])} "
+            f"of {ro['n']} | "
             f"{_f(ro.get('median'))} / {_f(ro.get('p95'))} | {_f(to.get('median'), '.1f', 100)} / "
             f"{_f(to.get('p95'), '.1f', 100)} | {_f(s['rot_all_deg'].get('median'))} / "
             f"{_f(s['trans_all_m'].get('median'), '.1f', 100)} | {s['failed']} |")
