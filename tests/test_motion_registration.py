@@ -47,7 +47,7 @@ def _head_local(t: np.ndarray, motion: str) -> np.ndarray:
     return Rotation.from_euler("zyx", np.c_[yaw, tilt[0], tilt[1]]).as_rotvec()
 
 
-def _capture(motion: str = "all", seed: int = 0, duration_s: float = 24.0) -> Capture:
+def _capture(motion: str = "all", seed: int = 0, duration_s: float = 24.0, outliers: float = 0.1) -> Capture:
     rng = np.random.default_rng(seed)
     t_body = np.arange(0.0, duration_s, 1 / BODY_HZ)
     turning = motion != "none"
@@ -64,7 +64,7 @@ def _capture(motion: str = "all", seed: int = 0, duration_s: float = 24.0) -> Ca
     noise = make_pose(Rotation.from_rotvec(np.radians(0.3) * rng.standard_normal((len(t_cam), 3))).as_matrix(),
                       0.01 * rng.standard_normal((len(t_cam), 3)))
     T_wc = head @ X_IC @ noise
-    out = rng.random(len(t_cam)) < 0.1
+    out = rng.random(len(t_cam)) < outliers
     T_wc[out, :2, 3] += rng.uniform(1.5, 3.0, (out.sum(), 1)) * rng.choice([-1, 1], (out.sum(), 2))
     roles = {"root": "pelvis", "head": "head", "left_hand": "left_wrist", "right_hand": "right_wrist"}
     return Capture(Meta("synthetic", roles), body, CameraStream(t_cam, T_wc, np.full(len(t_cam), 0.9)), [], {},
@@ -171,3 +171,23 @@ def test_given_offset_skips_the_motion_offset():
 @dataclass(frozen=True)
 class _Holder:
     registration: RegistrationConfig = field(default_factory=RegistrationConfig)
+
+
+def test_hand_eye_at_a_wrong_offset_is_not_trusted(monkeypatch):
+    from hops_graph.reference import motion_registration as mr
+    from hops_graph.reference.registration import imu_head_poses
+
+    cap = _capture("all", duration_s=16.0, outliers=0.0)
+    args = (cap.body.t, imu_head_poses(cap), cap.camera.t, cap.camera.T_world_camera, cap.camera.gated(0.5))
+    prior = make_pose(X_IC[:3, :3], X_IC[:3, 3] + 0.05)
+    X, fit, why = mr.motion_head_camera(*args, OFFSET_TRUE, prior, RegistrationConfig())
+    assert not why and fit.excitation.all_observable and np.linalg.norm(X[:3, 3] - X_IC[:3, 3]) < 0.01
+    # three frames late: the residuals grow, nothing is observable, the prior stays
+    X, fit, why = mr.motion_head_camera(*args, OFFSET_TRUE + 0.1, prior, RegistrationConfig())
+    assert not fit.excitation.observable.any()
+    np.testing.assert_allclose(X, prior, atol=1e-12)
+    # motion pairs that disagree too often: the fit is kept, every direction unobservable, with the reason
+    monkeypatch.setattr(mr, "MIN_HAND_EYE_INLIER_SHARE", 1.01)
+    X, fit, why = mr.motion_head_camera(*args, OFFSET_TRUE, prior, RegistrationConfig())
+    assert "agree" in why and not fit.excitation.observable.any()
+    np.testing.assert_array_equal(X, prior)

@@ -16,7 +16,9 @@ when the data cannot tell:
    head, slerped/lerped to ``t_camera + offset``, and the gated camera poses give a hand-eye fit
    (:func:`hops_graph.calibration.hand_eye.hand_eye`, ``X A = B X``), and
    :func:`~hops_graph.calibration.hand_eye.merge_with_prior` keeps the fit only in the directions
-   the motion makes observable. No fit (too little rotation): the prior stays.
+   the motion makes observable. No fit (too little rotation), or one whose motion pairs disagree
+   too often (:data:`MIN_HAND_EYE_INLIER_SHARE`, the sign of an offset that is off): the prior
+   stays.
 
 What was found, and what the motion could not tell, is a :class:`MotionCalibration` on the
 registration's result, and :meth:`MotionCalibration.to_stats` is its record in ``stats.json``.
@@ -24,7 +26,7 @@ registration's result, and :meth:`MotionCalibration.to_stats` is its record in `
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
@@ -38,6 +40,12 @@ __all__ = ["MotionCalibration", "motion_head_camera", "motion_time_offset"]
 
 log = logging.getLogger(__name__)
 
+#: Below this share of inlier motion pairs the hand-eye fit is not used (every direction reported
+#: unobservable). Measured on the standard suite's 17 captures up to 60 s: 0.92-0.99, except
+#: open-door-s0 at 0.69, where the offset 0.9 camera frame off made the fit 9-12 cm wrong in the
+#: directions it called observable (sigma 1.7 cm); at the true offset its share is 0.95.
+MIN_HAND_EYE_INLIER_SHARE = 0.8
+
 
 @dataclass(frozen=True)
 class MotionCalibration:
@@ -47,7 +55,8 @@ class MotionCalibration:
     ``offset_used`` whether the XY fit ran at its offset (else the paper's grid search ran);
     ``hand_eye`` the hand-eye fit (None when X^IC came from ``calib.json`` or no fit held);
     ``T_head_camera_prior`` (4,4) the paper's X^IC the fit was merged into (None when given);
-    ``hand_eye_reason`` why X^IC is the prior alone, "" when the fit was merged.
+    ``hand_eye_reason`` why X^IC is the prior alone, "" when the fit was merged (a fit whose
+    motion pairs disagree too often is kept with every direction marked unobservable).
     """
 
     offset: OffsetEstimate | None
@@ -78,6 +87,8 @@ class MotionCalibration:
                 "sigma_rotation_deg": [_finite(v) for v in x.sigma_rotation_deg],
                 "sigma_translation_m": [_finite(v) for v in x.sigma_translation_m],
                 "inlier_share": float(self.hand_eye.inlier_share), "describe": x.describe()}
+            if self.hand_eye_reason:
+                d["T_head_camera"]["reason"] = self.hand_eye_reason
         elif self.hand_eye_reason:
             d["T_head_camera"] = {"observable": [False, False, False], "reason": self.hand_eye_reason}
         return d
@@ -140,6 +151,13 @@ def motion_head_camera(t_body: np.ndarray, T_imu_head: np.ndarray, t_cam: np.nda
                   f"{he_cfg.min_pair_rotation_deg:g} deg or more, or no hypothesis held; X^IC is the paper's")
         log.info("motion registration: %s", reason)
         return X_prior, None, reason
+    if fit.inlier_share < MIN_HAND_EYE_INLIER_SHARE:
+        reason = (f"only {100 * fit.inlier_share:.0f} % of the hand-eye motion pairs agree (need "
+                  f"{100 * MIN_HAND_EYE_INLIER_SHARE:.0f} %): the offset or the localizations do not fit one "
+                  "X^IC; X^IC is the paper's")
+        log.info("motion registration: %s", reason)
+        none = replace(fit.excitation, observable=np.zeros(3, bool))
+        return X_prior, replace(fit, excitation=none), reason
     X = merge_with_prior(fit.T_head_camera, X_prior, fit.excitation)
     log.info("motion registration: X^IC from the hand-eye fit where observable: %s", fit.excitation.describe())
     return X, fit, ""

@@ -287,10 +287,12 @@ def _motion_offset_stage(inp: _Inputs) -> tuple[_Inputs, MotionCalibration]:
 
 def _motion_head_camera_stage(inp: _Inputs, reg: Registration, X_prior: np.ndarray, motion: MotionCalibration
                               ) -> tuple[Registration, np.ndarray, MotionCalibration]:
-    """``method="motion"``, after D: X^IC by hand-eye where observable (the paper's elsewhere),
-    then X^WZ refit on the head positions that X^IC gives, at the offset found (E)."""
-    X_ic, fit, why = motion_head_camera(inp.t_body, inp.T_imu_head, inp.t_cam, inp.T_wc, inp.gated,
+    """``method="motion"``, after D: X^IC by hand-eye where observable (the paper's elsewhere), on
+    the gated frames less the XY fit's outliers, then X^WZ refit on the head positions that X^IC
+    gives, at the offset found (E)."""
+    trusted = inp.gated & ~(reg.used & ~reg.inliers)   # the XY fit's outliers (metres off) left out
+    X_ic, fit, why = motion_head_camera(inp.t_body, inp.T_imu_head, inp.t_cam, inp.T_wc, trusted,
                                         reg.time_offset_s, X_prior, inp.cfg)
-    if fit is not None and (inp.given["T_world_imu"] is None):
+    if fit is not None and not why and inp.given["T_world_imu"] is None:
         reg = _xy_stage(inp, head_from_camera(inp.T_wc, X_ic), np.array([reg.time_offset_s]), True)  # E
     return reg, X_ic, replace(motion, hand_eye=fit, T_head_camera_prior=X_prior, hand_eye_reason=why)
