@@ -136,7 +136,7 @@ def test_one_rotation_axis_leaves_x_ic_partly_to_the_prior():
 
 def test_no_rotation_falls_back_to_the_paper_search():
     cap = _capture("none", duration_s=20.0)
-    paper = register(cap)
+    paper = register(cap, RegistrationConfig(k=None))   # the motion method's prior averages every inlier frame
     motion = register(cap, RegistrationConfig(method="motion"))
     m = motion.motion
     assert not m.offset_used and not m.offset.confident and "not observable" in m.offset.reason

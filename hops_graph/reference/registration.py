@@ -58,8 +58,10 @@ squares for the offset and the lever arm (:func:`sync_time_offset_and_lever_arm`
 ``method="motion"`` (issue 12, not in the paper; :mod:`~hops_graph.reference.motion_registration`):
 before A, the offset from the camera's and the head's angular speed and vertical velocity; when
 confident, A-D run at that one offset (as when ``calib.json`` gives it, but it stays estimated),
-else on the paper's grid. After D, X^IC by hand-eye calibration where the motion makes it
-observable (the paper's elsewhere), and (E) X^WZ refit on the head positions that X^IC gives.
+else on the paper's grid. B and D average X^IC over every inlier frame (``k`` is the paper's
+rule only): the K closest frames shorten the lever arm (above), and where the motion leaves X^IC's
+translation unobservable that bias would stay. After D, X^IC by hand-eye calibration where the
+motion makes it observable (B-D's elsewhere), and (E) X^WZ refit on the head positions it gives.
 """
 from __future__ import annotations
 
@@ -255,9 +257,11 @@ def _registered_head(inp: _Inputs, T_world_imu: np.ndarray, offset_s: float) -> 
 
 
 def _head_camera_stage(inp: _Inputs, reg: Registration) -> tuple[np.ndarray, np.ndarray]:
-    """X^IC (4,4) from the ``cfg.k`` closest inlier frames of ``reg``, and those frames."""
+    """X^IC (4,4) from the ``cfg.k`` closest inlier frames of ``reg`` (every inlier frame with
+    ``method="motion"``), and those frames."""
     T_world_head = _registered_head(inp, reg.T_world_imu, reg.time_offset_s)
-    frames = select_closest_frames(T_world_head, inp.T_wc, reg.inliers, inp.cfg.k)
+    k = None if inp.cfg.method == "motion" else inp.cfg.k
+    frames = select_closest_frames(T_world_head, inp.T_wc, reg.inliers, k)
     return mean_head_camera(T_world_head[frames], inp.T_wc[frames]), frames
 
 
