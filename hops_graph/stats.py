@@ -19,7 +19,10 @@ in-tree code reads the attributes.
   ``ftr_capped_last_step_m`` (the largest last step of a capped solve, m; only when one was).
 - ``graph``: ``keyframes``, ``variables``, ``camera_factors``, ``stages`` (one dict per kernel stage:
   kernel, iterations, error_before, error_after, converged, time_s), ``camera_inlier_share``
-  (share of camera factors within the kernel width, or None), ``hand_offset_max_m``.
+  (share of camera factors within the kernel width, or None), ``hand_offset_max_m``;
+  ``offset_reattachments`` only when ``camera.offset_model`` is ``reattach`` (one dict per
+  re-attachment: stage, attached_s, reattached_s, after_s, iterations, error_before, error_after,
+  time_s; ``stages`` then records each stage's last solve and ``iterations`` counts every solve).
 - ``graph-window``: ``keyframes``, ``variables``, ``camera_factors``, ``lag_s``, ``update_s``,
   ``realtime_factor``, ``updates``, ``update_ms_mean``, ``update_ms_max``, ``window_factors_end``,
   ``warmup_s``, ``warmup_sigmas``, ``hand_offset_max_m``.

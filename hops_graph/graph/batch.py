@@ -372,7 +372,7 @@ def solve_graph(capture: Capture, cfg: GraphConfig) -> SolveResult:
     if cc.offset_model != "first_order":
         extra["offset_reattachments"] = moves
     extra["camera_inlier_share"] = camera_inlier_share(final, res.values, cc.kernel_width)
-    stats = SolveStats(registration=RegistrationInfo(tuple(reg.estimated)),
+    stats = SolveStats(registration=RegistrationInfo.of(reg),
                        iterations=int(sum(s["iterations"] for s in stages) + sum(m["iterations"] for m in moves)),
                        error_before=family_errors(fams, values), error_after=family_errors(fams, res.values),
                        calibration=calibration_stats(p, res.values), extra=extra)

@@ -330,7 +330,7 @@ def solve_window(capture: Capture, cfg: GraphConfig) -> SolveResult:
     if every.size() == len(p.variables):
         fams = family_graphs(p.factors + camera_factors(p, float(final.atVector(p.key_offset)[0]), cfg.camera.kernel))
         errors = {"error_before": family_errors(fams, p.values()), "error_after": family_errors(fams, every)}
-    stats = SolveStats(registration=RegistrationInfo(tuple(reg.estimated)), iterations=int(iterations),
+    stats = SolveStats(registration=RegistrationInfo.of(reg), iterations=int(iterations),
                        calibration=calibration, extra=extra, **errors)
     out = assemble(p, "graph-window", root_kf, obj_kf, offs, final.atPose3(p.key_head_camera).matrix(), stats, times)
     times["assemble"] = time.perf_counter() - t3

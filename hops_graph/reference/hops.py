@@ -285,7 +285,7 @@ def _deform_pose(capture: Capture, body: BodyStream, pcfg: PoseBendConfig, s: in
 def _finish(capture: Capture, state: _State, reg: RegistrationResult, variant: str,
             bends: list | None = None) -> SolveResult:
     _report_bends(variant, bends or [], state.extra)
-    registration = RegistrationInfo(tuple(reg.estimated), float(reg.camera_time_offset_s))
+    registration = RegistrationInfo.of(reg, with_offset=True)
     stats = SolveStats(variant=variant, registration=registration, extra=state.extra)
     return SolveResult(solver=variant, capture_name=capture.meta.name, body=state.body,
                        roles=dict(capture.meta.body_roles), objects=state.objects,
