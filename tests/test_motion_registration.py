@@ -191,3 +191,20 @@ def test_hand_eye_at_a_wrong_offset_is_not_trusted(monkeypatch):
     X, fit, why = mr.motion_head_camera(*args, OFFSET_TRUE, prior, RegistrationConfig())
     assert "agree" in why and not fit.excitation.observable.any()
     np.testing.assert_array_equal(X, prior)
+
+
+def test_motion_offset_cross_checked_by_the_xy_fit(monkeypatch):
+    """The motion's offset is used only when the paper's XY fit at it keeps most of the inliers of its
+    own best offset (a confident but wrong peak of a short capture loses; benchmarks/calibration's
+    calib-0-018 was 18 frames off). This capture's XY fit cannot tell offsets apart (every offset
+    keeps every frame), so the ratio is raised above 1 to make the check refuse."""
+    from hops_graph.reference import registration as reg_mod
+
+    cap = _capture("all", duration_s=16.0, outliers=0.0)
+    assert register(cap, RegistrationConfig(method="motion")).motion.offset_used
+    monkeypatch.setattr(reg_mod, "MIN_XY_INLIER_RATIO", 1.01)
+    r = register(cap, RegistrationConfig(method="motion"))
+    assert r.motion.offset.confident and not r.motion.offset_used
+    assert "XY fit" in r.motion.offset.reason and len(r.coarse.offsets_s) > 1   # the paper's grid decided
+    rec = RegistrationInfo.of(r).to_dict()["motion"]["camera_time_offset"]
+    assert rec["used"] is False and "inliers against" in rec["reason"]

@@ -278,6 +278,12 @@ def _lever_arm_stage(inp: _Inputs, reg: Registration) -> tuple[Registration, Lev
     return reg, sync
 
 
+#: The motion's offset is used only when the paper's XY fit (step A) at that offset keeps at least
+#: this share of the inliers it keeps at its own best offset: a cross-check by an independent
+#: signal (the horizontal path) against a confident but wrong peak.
+MIN_XY_INLIER_RATIO = 0.8
+
+
 def _motion_offset_stage(inp: _Inputs) -> tuple[_Inputs, MotionCalibration]:
     """``method="motion"``, before A: the offset from the motion; when confident, the offset grid
     collapses to it (as when ``calib.json`` gives it, but it stays estimated)."""
@@ -286,6 +292,14 @@ def _motion_offset_stage(inp: _Inputs) -> tuple[_Inputs, MotionCalibration]:
     est = motion_time_offset(inp.t_body, inp.T_imu_head, inp.t_cam, inp.T_wc, inp.gated, inp.cfg)
     if not est.confident:
         return inp, MotionCalibration(est, False)
+    grid = _xy_stage(inp, inp.T_wc[:, :3, 3], inp.offsets, False)   # the paper's step A, as a check
+    k = int(np.argmin(np.abs(grid.offsets_s - est.offset_s)))
+    best = int(grid.offset_inliers.max())
+    if grid.offset_inliers[k] < MIN_XY_INLIER_RATIO * best:
+        why = (f"the XY fit at the motion's offset {est.offset_s:+.3f} s keeps {int(grid.offset_inliers[k])} "
+               f"inliers against {best} at the paper's best {grid.time_offset_s:+.3f} s")
+        log.info("motion registration: offset not used: %s", why)
+        return inp, MotionCalibration(replace(est, reason=why), False)
     return replace(inp, offsets=np.array([float(est.offset_s)])), MotionCalibration(est, True)
 
 
