@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from hops_graph.bench.variants import (ROBUSTNESS_MEASURES, VARIANTS, outlier_summary, outlier_table,
                                        robustness_table, run_tasks, variant_folder, write_outputs)
 
@@ -44,3 +46,22 @@ def test_robustness_table_and_folders(tmp_path):
     out = write_outputs(tmp_path / "sub" / "r.json", {"rows": rows}, lines)
     assert json.loads(out.read_text())["rows"] == rows
     assert (tmp_path / "sub" / "r.md").read_text() == "\n".join(lines) + "\n"
+
+
+def test_write_outputs_refuses_what_it_did_not_write(tmp_path):
+    from hops_graph.bench.variants import check_outputs, machine
+    from hops_graph.outputs import OutputError
+
+    doc = {**machine(), "rows": []}
+    out = write_outputs(tmp_path / "b.json", doc, ["# t"])
+    write_outputs(out, {**doc, "rows": [1]}, ["# t2"])             # ours: replaced
+    assert json.loads(out.read_text())["rows"] == [1] and (tmp_path / "b.md").read_text() == "# t2\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b.json", "b.md"]   # no temporary left
+    (tmp_path / "user.json").write_text('{"mine": 1}')
+    (tmp_path / "dir.json").mkdir()
+    (tmp_path / "lone.md").write_text("notes")
+    for bad, why in (("user.json", "not a benchmark JSON"), ("dir.json", "folder"), ("lone.json", "without its JSON"),
+                     ("b.txt", "give a .json path")):
+        with pytest.raises(OutputError, match=why):
+            check_outputs(tmp_path / bad)
+    assert (tmp_path / "user.json").read_text() == '{"mine": 1}' and (tmp_path / "lone.md").read_text() == "notes"

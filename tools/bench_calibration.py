@@ -19,7 +19,7 @@ import time
 def main() -> int:
     from hops_graph.bench.calibration import RANGES, calibration_specs, motion_config_available, run_case
     from hops_graph.bench.calibration_report import calibration_table, summarize
-    from hops_graph.bench.variants import machine, run_tasks, write_outputs
+    from hops_graph.bench.variants import machine, run_tasks, write_outputs, check_outputs
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="benchmarks/calibration.json")
@@ -28,6 +28,7 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--cache", default=".cache/calibration")
     args = ap.parse_args()
+    check_outputs(args.out)   # refused before any work, not after it
     logging.basicConfig(level=logging.WARNING)
     cases = calibration_specs(args.captures, args.seed)
     t0 = time.perf_counter()
@@ -46,4 +47,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from hops_graph.bench.variants import tool_main
+
+    raise SystemExit(tool_main(main))

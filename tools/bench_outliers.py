@@ -18,7 +18,7 @@ import time
 def main() -> int:
     from hops_graph.bench.suite import ensure_capture, suite
     from hops_graph.bench.variants import (machine, outlier_row, outlier_summary, outlier_table, run_tasks,
-                                           write_outputs)
+                                           write_outputs, check_outputs)
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="benchmarks/outliers.json")
@@ -29,6 +29,7 @@ def main() -> int:
     ap.add_argument("--cache", default=".cache/captures")
     ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args()
+    check_outputs(args.out)   # refused before any work, not after it
     specs = suite(args.suite)
     folders = [(str(ensure_capture(s, args.cache)), s.name) for s in specs]
     solvers = args.solvers.split(",")
@@ -44,4 +45,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from hops_graph.bench.variants import tool_main
+
+    raise SystemExit(tool_main(main))

@@ -15,7 +15,7 @@ import time
 
 
 def main() -> int:
-    from hops_graph.bench.variants import VARIANTS, machine, robustness_rows, robustness_table, run_tasks, write_outputs
+    from hops_graph.bench.variants import VARIANTS, machine, robustness_rows, robustness_table, run_tasks, write_outputs, check_outputs
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="benchmarks/robustness.json")
@@ -25,6 +25,7 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--cache", default=".cache/robustness")
     args = ap.parse_args()
+    check_outputs(args.out)   # refused before any work, not after it
     solvers = tuple(args.solvers.split(","))
     scenarios = args.scenarios.split(",")
     tasks = [(sc, args.seed, v, solvers, args.cache) for sc in scenarios for v in VARIANTS]
@@ -38,4 +39,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from hops_graph.bench.variants import tool_main
+
+    raise SystemExit(tool_main(main))

@@ -55,13 +55,57 @@ def machine() -> dict:
     return {"machine": platform.node(), "python": platform.python_version()}
 
 
-def write_outputs(out: str | Path, doc: dict, lines: list[str]) -> Path:
-    """``doc`` as JSON at ``out`` and ``lines`` as markdown beside it (``.md``)."""
+def _ours(path: Path) -> bool:
+    """A JSON file this module wrote: an object holding :func:`machine`'s keys."""
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    return isinstance(doc, dict) and {"machine", "python"} <= doc.keys()
+
+
+def check_outputs(out: str | Path) -> Path:
+    """Refuse ``out`` (a ``.json``) and the ``.md`` beside it unless they are new or ours: no
+    directory, no link, no file another tool wrote. Call it before the work, so that a refusal
+    costs nothing; :func:`write_outputs` calls it again."""
+    from ..outputs import OutputError
+
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(doc, indent=2))
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    if out.suffix != ".json":
+        raise OutputError(f"--out {out}: give a .json path (the markdown table is written beside it)")
+    for p in (out, out.with_suffix(".md")):
+        if p.is_symlink() or p.is_dir():
+            raise OutputError(f"--out {out}: {p} is a {'link' if p.is_symlink() else 'folder'}; give a new file")
+    if out.exists() and not _ours(out):
+        raise OutputError(f"--out {out}: exists and is not a benchmark JSON of ours; give a new file")
+    if out.with_suffix(".md").exists() and not out.exists():
+        raise OutputError(f"--out {out}: {out.with_suffix('.md')} exists without its JSON; give a new file")
     return out
+
+
+def write_outputs(out: str | Path, doc: dict, lines: list[str]) -> Path:
+    """``doc`` as JSON at ``out`` and ``lines`` as markdown beside it (``.md``), each written under a
+    temporary name and renamed into place; refused as :func:`check_outputs` says."""
+    from ..outputs import write_file_atomic
+
+    out = check_outputs(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_file_atomic(out.with_suffix(".md"), "\n".join(lines) + "\n")
+    write_file_atomic(out, json.dumps(doc, indent=2))
+    return out
+
+
+def tool_main(main) -> int:
+    """Run a benchmark tool's ``main``: a refused output or bad input is one line and exit code 2."""
+    import sys
+
+    from ..errors import HopsError, one_line
+
+    try:
+        return main()
+    except HopsError as e:
+        print(f"{Path(sys.argv[0]).name}: {one_line(e)}", file=sys.stderr)
+        return 2
 
 
 # ----------------------------------------------------------------------------- outliers
