@@ -40,7 +40,7 @@ import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..core.geometry import invert_pose, make_pose
+from ..core.geometry import invert_pose, make_pose, relative_angle, rotation_angle
 
 log = logging.getLogger(__name__)
 
@@ -128,14 +128,9 @@ def motion_pairs(t: np.ndarray, T_head: np.ndarray, gap_s: float, min_rotation_d
     j = k[i]
     keep = (t[j] - t[i]) <= 2.0 * gap_s
     i, j = i[keep], j[keep]
-    ang = _angles(T_head[i, :3, :3], T_head[j, :3, :3])
+    ang = relative_angle(T_head[i, :3, :3], T_head[j, :3, :3])
     ok = ang >= np.deg2rad(min_rotation_deg)
     return np.c_[i[ok], j[ok]]
-
-
-def _angles(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
-    c = (np.einsum("pij,pij->p", Ra, Rb) - 1.0) / 2.0
-    return np.arccos(np.clip(c, -1.0, 1.0))
 
 
 def pair_residuals(X: np.ndarray, T_head: np.ndarray, T_cam: np.ndarray, pairs: np.ndarray
@@ -145,8 +140,7 @@ def pair_residuals(X: np.ndarray, T_head: np.ndarray, T_cam: np.ndarray, pairs: 
     A = invert_pose(T_cam[i]) @ T_cam[j]
     B = invert_pose(T_head[i]) @ T_head[j]
     E = invert_pose(B @ X) @ (X @ A)
-    rot = np.arccos(np.clip((np.trace(E[:, :3, :3], axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
-    return rot, np.linalg.norm(E[:, :3, 3], axis=1)
+    return rotation_angle(E[:, :3, :3]), np.linalg.norm(E[:, :3, 3], axis=1)
 
 
 def _solve(T_head: np.ndarray, T_cam: np.ndarray, frames: np.ndarray, method: str) -> np.ndarray | None:

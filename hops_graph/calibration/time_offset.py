@@ -35,6 +35,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
+from ..core.geometry import relative_angle
+
 log = logging.getLogger(__name__)
 
 
@@ -105,12 +107,6 @@ def camera_pairs(t: np.ndarray, usable: np.ndarray, baseline_s: float, max_facto
     return np.c_[idx[i[ok]], idx[j[ok]]]
 
 
-def _angle(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
-    """Angles (P,) rad of ``Ra^T Rb`` for rotation stacks (P,3,3)."""
-    c = (np.einsum("pij,pij->p", Ra, Rb) - 1.0) / 2.0
-    return np.arccos(np.clip(c, -1.0, 1.0))
-
-
 class _HeadSampler:
     """The IMU head's rotation (slerp) and height (linear) at any body time inside the recording."""
 
@@ -122,7 +118,7 @@ class _HeadSampler:
     def signals(self, ta: np.ndarray, tb: np.ndarray) -> dict[str, np.ndarray]:
         Ra, Rb = self.slerp(ta).as_matrix(), self.slerp(tb).as_matrix()
         dt = tb - ta
-        return {"angular_speed": _angle(Ra, Rb) / dt,
+        return {"angular_speed": relative_angle(Ra, Rb) / dt,
                 "vertical_velocity": (np.interp(tb, self.t, self.z) - np.interp(ta, self.t, self.z)) / dt}
 
 
@@ -192,7 +188,7 @@ def _problem(t_body, R_head, z_head, t_cam, R_cam, z_cam, usable, cfg: OffsetSea
             continue
         i, j = pairs[:, 0], pairs[:, 1]
         dt = t_cam[j] - t_cam[i]
-        cam = {"angular_speed": _angle(R_cam[i], R_cam[j]) / dt, "vertical_velocity": (z_cam[j] - z_cam[i]) / dt}
+        cam = {"angular_speed": relative_angle(R_cam[i], R_cam[j]) / dt, "vertical_velocity": (z_cam[j] - z_cam[i]) / dt}
         h0 = head.signals(t_cam[i] + mid, t_cam[j] + mid)
         comps += [_Component(sig, b, t_cam[i], t_cam[j], _ranks(cam[sig]))
                   for sig in cfg.signals if np.std(h0[sig]) >= floors[sig]]

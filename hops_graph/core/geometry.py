@@ -76,6 +76,12 @@ def rotation_angle(R: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0))
 
 
+def relative_angle(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
+    """Angles (P,) rad of ``Ra^T Rb`` for rotation stacks (P,3,3), without forming the product."""
+    c = (np.einsum("pij,pij->p", Ra, Rb) - 1.0) / 2.0
+    return np.arccos(np.clip(c, -1.0, 1.0))
+
+
 def pose_to_tum(t: np.ndarray, T: np.ndarray) -> np.ndarray:
     """Rows ``timestamp tx ty tz qx qy qz qw`` (K,8) for poses (K,4,4); NaN poses are dropped."""
     T = np.asarray(T, dtype=np.float64)
