@@ -95,3 +95,10 @@ def test_the_tool_writes_json_and_markdown(tmp_path, monkeypatch, short_case_row
     doc = json.loads(out.read_text())
     assert doc["rows"][0]["capture"] == short_case_rows[0].spec.name and "summary" in doc
     assert out.with_suffix(".md").read_text().startswith("# Calibration")
+
+
+def test_capture_count_is_checked():
+    from hops_graph.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="1 to 10000 captures"):
+        cb.calibration_specs(0)

@@ -137,3 +137,13 @@ def test_batch_reports_reattachments_only_when_asked(drag_chair):
     for r in recs:
         assert r["stage"] in ("huber", "cauchy") and np.isfinite(r["after_s"])
     assert abs(res.stats.calibration.camera_time_offset_s - recs[-1]["after_s"]) < 1e-12 if recs else True
+
+
+def test_reattach_settings_are_validated():
+    from hops_graph.errors import ConfigError
+    from hops_graph.graph.config import CameraConfig
+
+    with pytest.raises(ConfigError, match="offset_reattach_frames"):
+        CameraConfig(offset_reattach_frames=0.0)
+    with pytest.raises(ConfigError, match="offset_reattach_max"):
+        CameraConfig(offset_reattach_max=-1)

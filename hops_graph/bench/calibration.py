@@ -114,6 +114,10 @@ def _overrides(p: dict) -> tuple[str, ...]:
 def calibration_specs(n: int = 40, seed: int = 0) -> list[CalibCase]:
     """The ``n`` benchmark captures of draw ``seed`` (module docstring); the same arguments give
     the same captures."""
+    if not 1 <= n <= 10000:
+        from ..errors import ConfigError
+
+        raise ConfigError(f"the calibration benchmark takes 1 to 10000 captures, got {n}")
     rng = np.random.default_rng(np.random.SeedSequence([seed, 12]))
     cases = []
     for i in range(n):

@@ -117,6 +117,15 @@ class CameraConfig:
     offset_reattach_frames: float = 0.25
     offset_reattach_max: int = 4
 
+    def __post_init__(self):
+        from ..errors import ConfigError
+
+        if not self.offset_reattach_frames > 0:
+            raise ConfigError(f"camera config 'offset_reattach_frames' = {self.offset_reattach_frames!r}: "
+                              "must be > 0 camera frames")
+        if self.offset_reattach_max < 0:
+            raise ConfigError(f"camera config 'offset_reattach_max' = {self.offset_reattach_max!r}: must be >= 0")
+
 
 @dataclass(frozen=True)
 class CurvatureConfig:
