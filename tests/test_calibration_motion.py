@@ -148,3 +148,37 @@ def test_merge_keeps_the_fit_where_everything_is_observable():
     assert res.excitation.all_observable
     np.testing.assert_allclose(merge_with_prior(res.T_head_camera, np.eye(4), res.excitation), res.T_head_camera,
                                atol=1e-9)
+
+
+def test_shared_vertical_fixes_the_tilt_of_x_ic_from_every_frame():
+    """W and Z share the vertical: the up vector seen by camera and head constrains X's rotation
+    about the head's horizontal axes in every frame, not only through the turns (three seeds of a
+    yaw-only motion with 1.5 deg camera noise: the summed tilt error falls by a third)."""
+    t = np.arange(0, 30, 1 / RATE_CAM)
+    R, p = head_motion(t, seed=5, axes="yaw")
+    H = make_pose(R, p)
+    X = X_planted()
+    errs = {False: 0.0, True: 0.0}
+    for seed in (8, 9, 10):
+        C = _noisy(T_wz_planted() @ H @ X, np.random.default_rng(seed), 1.5, 0.003)
+        for vertical in (False, True):
+            res = hand_eye(t, H, C, HandEyeConfig(use_vertical=vertical))
+            rv = Rotation.from_matrix(res.T_head_camera[:3, :3] @ X[:3, :3].T).as_rotvec()
+            errs[vertical] += np.rad2deg(np.abs(rv[:2]).max())   # about x and y (z is the turn axis)
+    assert errs[True] < 0.75 * errs[False] and errs[True] < 0.3
+
+
+def test_vertical_alone_fixes_the_tilt_without_turns():
+    """Park-Martin with the up vectors of yaw-only, noise-free motion: the tilt of X is exact (the
+    rotation about the head's vertical, which neither the turns nor the vertical see, is not)."""
+    from hops_graph.calibration.hand_eye import park_martin
+
+    t = np.arange(0, 20, 1 / RATE_CAM)
+    R, p = head_motion(t, seed=5, axes="yaw")
+    H = make_pose(R, p)
+    X = X_planted()
+    C = T_wz_planted() @ H @ X
+    pairs = motion_pairs(t, H, 1.0, 5.0)
+    est = park_martin(H, C, pairs, np.arange(len(t)))
+    rv = Rotation.from_matrix(est[:3, :3] @ X[:3, :3].T).as_rotvec()
+    assert np.abs(rv[:2]).max() < 1e-6

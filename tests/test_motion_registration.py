@@ -86,7 +86,8 @@ def test_motion_recovers_the_offset_the_paper_misses(turning):
     assert paper.motion is None
     assert _frames(paper.camera_time_offset_s) > 1.0          # the lever biases the paper's grid
     assert _frames(motion.camera_time_offset_s) < 0.5
-    assert motion.motion.offset_used and motion.motion.offset.confident
+    assert motion.motion.offset_used and motion.motion.alignment.confident
+    assert motion.motion.alignment.sigma_s < 0.5 / CAM_HZ
     assert "camera_time_offset" in motion.estimated           # the offset still counts as estimated
     assert len(motion.coarse.offsets_s) == 1 == len(motion.xy.offsets_s)  # the XY fits ran at that offset
 
@@ -113,6 +114,9 @@ def test_motion_stats_record_and_round_trip(turning):
     d = json.loads(json.dumps(SolveStats(registration=info).to_dict()))
     rec = d["registration"]["motion"]
     assert rec["method"] == "motion" and rec["camera_time_offset"]["confident"] is True
+    off = rec["camera_time_offset"]
+    assert off["method"] == "rotation_alignment" and 0 < off["sigma_s"] < 0.5 / CAM_HZ
+    assert off["inlier_pairs"] <= off["pairs"] and off["correlation"]["estimate_s"] is not None
     assert rec["T_head_camera"]["observable"] == [True, True, True]
     back = SolveStats.from_dict(d)
     assert back.registration.motion == rec and back.to_dict() == d
@@ -139,7 +143,8 @@ def test_no_rotation_falls_back_to_the_paper_search():
     paper = register(cap, RegistrationConfig(k=None))   # the motion method's prior averages every inlier frame
     motion = register(cap, RegistrationConfig(method="motion"))
     m = motion.motion
-    assert not m.offset_used and not m.offset.confident and "not observable" in m.offset.reason
+    assert not m.offset_used and not m.alignment.confident and m.alignment.reason
+    assert not m.offset.confident and "not observable" in m.offset.reason   # the correlation agrees
     assert motion.camera_time_offset_s == paper.camera_time_offset_s   # the paper's grid decided
     assert m.hand_eye is None and m.hand_eye_reason
     np.testing.assert_array_equal(motion.T_head_camera, paper.T_head_camera)
@@ -204,7 +209,7 @@ def test_motion_offset_cross_checked_by_the_xy_fit(monkeypatch):
     assert register(cap, RegistrationConfig(method="motion")).motion.offset_used
     monkeypatch.setattr(reg_mod, "MIN_XY_INLIER_RATIO", 1.01)
     r = register(cap, RegistrationConfig(method="motion"))
-    assert r.motion.offset.confident and not r.motion.offset_used
-    assert "XY fit" in r.motion.offset.reason and len(r.coarse.offsets_s) > 1   # the paper's grid decided
+    assert r.motion.alignment.confident and not r.motion.offset_used
+    assert "XY fit" in r.motion.alignment.reason and len(r.coarse.offsets_s) > 1   # the paper's grid decided
     rec = RegistrationInfo.of(r).to_dict()["motion"]["camera_time_offset"]
     assert rec["used"] is False and "inliers against" in rec["reason"]

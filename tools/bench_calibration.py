@@ -17,7 +17,7 @@ import time
 
 
 def main() -> int:
-    from hops_graph.bench.calibration import RANGES, calibration_specs, motion_config_available, run_case
+    from hops_graph.bench.calibration import RANGES, calibration_specs, run_case
     from hops_graph.bench.calibration_report import calibration_table, summarize
     from hops_graph.bench.variants import machine, run_tasks, write_outputs, check_outputs
 
@@ -36,7 +36,7 @@ def main() -> int:
     summary = summarize(rows)
     command = " ".join(["python", "tools/bench_calibration.py", *sys.argv[1:]])
     head = {**machine(), "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "command": command,
-            "motion_source": "registration.method" if motion_config_available() else "estimators",
+            "motion_source": "registration.method",
             "ranges": RANGES}
     doc = {**head, "captures": args.captures, "seed": args.seed, "wall_s": time.perf_counter() - t0,
            "summary": summary, "rows": rows}

@@ -22,21 +22,16 @@ Captures (:func:`calibration_specs`): for capture ``i`` of a seeded draw, one si
   duration keeps its whole length (the row says the duration measured).
 
 Measurement (:func:`measure_capture`): registration only, no solve. The paper's
-(``hops_graph.reference.registration.register`` at its defaults) and the motion-based one: the
-config's ``method="motion"`` when :class:`~hops_graph.reference.registration_config.RegistrationConfig`
-and the result have it, else the estimators themselves (:func:`motion_estimators`: the offset from
-:func:`~hops_graph.calibration.time_offset.estimate_time_offset`, the paper's where it is not
-confident; X^IC by :func:`~hops_graph.calibration.hand_eye.hand_eye` at that offset, merged with
-the paper's X^IC as the prior in the directions it leaves unobservable). Against the truth: the
-offset error (s and camera frames); whether the motion excites the offset (the estimator's
-confidence, with its sharpness); X^IC's rotation error (deg, the rotation vector of
+(``hops_graph.reference.registration.register`` at its defaults) and the motion-based one as
+users get it (``registration.method="motion"``). Against the truth: the offset error (s and
+camera frames); whether the motion excites the offset (the rotation alignment's confidence: its
+jackknife sigma at most half a camera frame, with that sigma in frames); X^IC's rotation error (deg, the rotation vector of
 ``X_est X_true^-1``) and translation error (m, in the head frame), overall and projected on the
 directions the hand-eye fit reports observable. The summary and the table are
 :mod:`hops_graph.bench.calibration_report`.
 """
 from __future__ import annotations
 
-import dataclasses
 import logging
 import time
 from dataclasses import dataclass, replace
@@ -184,51 +179,18 @@ def _nominal_deviation_deg(X_true: np.ndarray) -> float:
 @dataclass(frozen=True)
 class MotionEstimate:
     """What the motion-based calibration found on one capture: the offset it uses (s), whether
-    the offset estimator was confident (``excited``), its sharpness and reason, X^IC (4,4), the
-    hand-eye directions (3,3) and observable mask (3,) (None when no fit), and ``source``
-    (``"registration.method"`` or ``"estimators"``)."""
+    the motion pins the offset (``excited``: the rotation alignment is confident), the alignment's
+    sigma in camera frames and its reason, X^IC (4,4), the hand-eye directions (3,3) and
+    observable mask (3,) (None when no fit), and ``source`` (``"registration.method"``)."""
 
     offset_s: float
     excited: bool
-    sharpness: float
+    sigma_frames: float
     reason: str
     T_head_camera: np.ndarray
     directions: np.ndarray | None
     observable: np.ndarray | None
     source: str
-
-
-def motion_estimators(cap: Capture, paper) -> MotionEstimate:
-    """The issue-12 estimators on ``cap`` with the paper's registration ``paper`` as the fallback
-    offset and the prior of X^IC (module docstring)."""
-    from ..calibration.hand_eye import hand_eye, merge_with_prior
-    from ..calibration.time_offset import estimate_time_offset
-    from ..core.geometry import interpolate_poses
-    from ..reference.registration import imu_head_poses
-
-    H, cam = imu_head_poses(cap), cap.camera
-    us = cam.gated(paper.config.gate)
-    T_wc = np.nan_to_num(cam.T_world_camera)
-    est = estimate_time_offset(cap.body.t, H[:, :3, :3], H[:, 2, 3], cam.t, T_wc[:, :3, :3], T_wc[:, 2, 3], us)
-    offset = est.offset_s if est.confident else paper.camera_time_offset_s
-    tb = cam.t[us] + offset
-    ok = (tb >= cap.body.t[0]) & (tb <= cap.body.t[-1])
-    fit = hand_eye(tb[ok], interpolate_poses(cap.body.t, H, tb[ok]), cam.T_world_camera[us][ok]) if ok.sum() > 3 else None
-    X, D, obs = paper.T_head_camera, None, None
-    if fit is not None:
-        X = merge_with_prior(fit.T_head_camera, paper.T_head_camera, fit.excitation)
-        D, obs = fit.excitation.directions, fit.excitation.observable
-    return MotionEstimate(float(offset), bool(est.confident), float(est.sharpness), est.reason, X, D, obs,
-                          "estimators")
-
-
-def motion_config_available() -> bool:
-    """Whether the registration has the ``method`` switch and its result the ``motion`` record."""
-    from ..reference.registration import RegistrationResult
-    from ..reference.registration_config import RegistrationConfig
-
-    return ("method" in {f.name for f in dataclasses.fields(RegistrationConfig)}
-            and "motion" in {f.name for f in dataclasses.fields(RegistrationResult)})
 
 
 def _from_registration(cap: Capture) -> tuple[MotionEstimate, float]:
@@ -241,12 +203,12 @@ def _from_registration(cap: Capture) -> tuple[MotionEstimate, float]:
     t0 = time.perf_counter()
     res = register(cap, RegistrationConfig(method="motion"))
     dt = time.perf_counter() - t0
-    off = getattr(res.motion, "offset", None)
+    off = getattr(res.motion, "alignment", None)
     fit = getattr(res.motion, "hand_eye", None)
     exc = None if fit is None else fit.excitation
     return MotionEstimate(
         float(res.camera_time_offset_s), bool(off is not None and off.confident),
-        float(off.sharpness) if off is not None else float("nan"), off.reason if off is not None else "",
+        float(off.sigma_s / off.frame_s) if off is not None else float("nan"), off.reason if off is not None else "",
         res.T_head_camera, None if exc is None else exc.directions, None if exc is None else exc.observable,
         "registration.method"), dt
 
@@ -290,16 +252,11 @@ def measure_capture(folder: str | Path, case: CalibCase) -> dict:
         return {**row, "paper_error": str(e), "motion_error": "no paper registration to fall back on"}
     t_paper = time.perf_counter() - t0
     try:
-        if motion_config_available():
-            me, t_motion = _from_registration(cap)
-        else:
-            t0 = time.perf_counter()
-            me = motion_estimators(cap, paper)
-            t_motion = time.perf_counter() - t0 + t_paper  # it reuses the paper's registration
+        me, t_motion = _from_registration(cap)
     except (HopsError, ValueError) as e:
         return {**row, **_method_row("paper", paper.camera_time_offset_s, paper.T_head_camera, truth, rate,
                                      None, None, t_paper), "motion_error": str(e)}
-    row.update(excited=me.excited, sharpness=me.sharpness, offset_reason=me.reason, motion_source=me.source,
+    row.update(excited=me.excited, offset_sigma_frames=me.sigma_frames, offset_reason=me.reason, motion_source=me.source,
                observable=None if me.observable is None else [bool(x) for x in me.observable],
                directions=None if me.directions is None else np.round(me.directions, 4).tolist())
     row.update(_method_row("paper", paper.camera_time_offset_s, paper.T_head_camera, truth, rate,

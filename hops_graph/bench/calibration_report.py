@@ -95,7 +95,7 @@ def _row_line(r: dict) -> str:
         return " / ".join(_f(r.get(f"{x}_{k}"), fmt, scale) for x in METHODS)
 
     obs = "".join("x" if o else "." for o in r["observable"]) if r.get("observable") is not None else "-"
-    exc = f"{'yes' if r.get('excited') else 'no'} ({_f(r.get('sharpness'))})" if "excited" in r else "-"
+    exc = f"{'yes' if r.get('excited') else 'no'} ({_f(r.get('offset_sigma_frames'))})" if "excited" in r else "-"
     return (f"| {r['capture']} | {r['duration_s']:.0f} | {r['true_offset_s']:+.3f} | "
             f"{100 * r['true_mount_translation_m']:.1f} / {r['true_mount_rotation_deg']:.1f} | "
             f"{100 * r['pos_sigma_m']:.1f} / {r['rot_sigma_deg']:.1f} / {100 * r['outlier_rate']:.0f} / "
@@ -133,7 +133,7 @@ def calibration_table(rows: list[dict], summary: dict, head: dict) -> list[str]:
                      f"{_f(s['runtime_s_median'])} s.")
     lines += ["", "Per capture (paper / motion). Noise: camera cm / deg / outliers % / drift factor. "
               "Observable: per hand-eye direction, x observable.", "",
-              "| capture | s | true offset (s) | X^IC cm / deg | noise | excited (sharpness) | offset err (frames) | "
+              "| capture | s | true offset (s) | X^IC cm / deg | noise | excited (sigma, frames) | offset err (frames) | "
               "observable | rot err obs (deg) | trans err obs (cm) | rot err (deg) | trans err (cm) |",
               "|---|---:|---:|---:|---:|---|---:|:-:|---:|---:|---:|---:|"]
     lines += [_row_line(r) for r in rows]

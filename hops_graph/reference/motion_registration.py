@@ -7,11 +7,15 @@ method replaces the two estimates by ones that do not depend on the unknown fram
 when the data cannot tell:
 
 1. **Time offset** (:func:`motion_time_offset`):
-   :func:`hops_graph.calibration.time_offset.estimate_time_offset` correlates the camera's
-   angular speed and vertical velocity with the IMU head's over the configured offset range.
-   When its peak is confident, :func:`~hops_graph.reference.registration.register` runs the
-   paper's XY fit at that single offset (the offset still counts as estimated); otherwise it
-   runs the paper's grid search, and the reason is recorded.
+   :func:`hops_graph.calibration.rotation_offset.align_rotations` aligns the camera's relative
+   rotations with the IMU head's over the configured offset range (the mounting rotation solved
+   with it), with a jackknife sigma. When that sigma is small enough (the motion pins the offset),
+   :func:`~hops_graph.reference.registration.register` runs the paper's XY fit at that single
+   offset (the offset still counts as estimated); otherwise it runs the paper's grid search, and
+   the reason is recorded. The angular-speed and vertical-velocity correlation
+   (:func:`hops_graph.calibration.time_offset.estimate_time_offset`) is computed beside it and
+   recorded as a cross-check; it does not decide (on the calibration benchmark its confident
+   peaks were a frame or more off on a third of the captures, the alignment's on one in 40).
 2. **X^IC** (:func:`motion_head_camera`): the paper's estimate (steps B-D) is the prior; the IMU
    head, slerped/lerped to ``t_camera + offset``, and the gated camera poses give a hand-eye fit
    (:func:`hops_graph.calibration.hand_eye.hand_eye`, ``X A = B X``), and
@@ -32,6 +36,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from ..calibration.hand_eye import HandEyeConfig, HandEyeResult, hand_eye, merge_with_prior
+from ..calibration.rotation_offset import RotationAlignment, RotationAlignmentConfig, align_rotations
 from ..calibration.time_offset import OffsetEstimate, OffsetSearchConfig, estimate_time_offset
 from ..core.geometry import make_pose
 from .registration_config import RegistrationConfig
@@ -51,8 +56,10 @@ MIN_HAND_EYE_INLIER_SHARE = 0.8
 class MotionCalibration:
     """What the motion method found (``registration.method = "motion"``).
 
-    ``offset`` the time-offset estimate (None when ``calib.json`` gave the offset);
-    ``offset_used`` whether the XY fit ran at its offset (else the paper's grid search ran);
+    ``alignment`` the rotation alignment that decides the offset (None when ``calib.json`` gave
+    the offset; its ``reason`` also says when the XY cross-check refused a confident offset);
+    ``offset`` the correlation estimate recorded beside it (None likewise);
+    ``offset_used`` whether the XY fit ran at the alignment's offset (else the paper's grid search ran);
     ``hand_eye`` the hand-eye fit (None when X^IC came from ``calib.json`` or no fit held);
     ``T_head_camera_prior`` (4,4) the paper's X^IC the fit was merged into (None when given);
     ``hand_eye_reason`` why X^IC is the prior alone, "" when the fit was merged (a fit whose
@@ -61,6 +68,7 @@ class MotionCalibration:
 
     offset: OffsetEstimate | None
     offset_used: bool
+    alignment: RotationAlignment | None = None
     hand_eye: HandEyeResult | None = None
     T_head_camera_prior: np.ndarray | None = None
     hand_eye_reason: str = ""
@@ -73,12 +81,17 @@ class MotionCalibration:
     def to_stats(self) -> dict:
         """The record in ``stats.json`` (``stats.registration.motion``): plain JSON values."""
         d: dict = {"method": "motion"}
-        if self.offset is not None:
-            e = self.offset
+        if self.alignment is not None:
+            a, e = self.alignment, self.offset
             d["camera_time_offset"] = {
-                "estimate_s": _finite(e.offset_s), "confident": bool(e.confident), "used": bool(self.offset_used),
-                "sharpness": _finite(e.sharpness), "score": _finite(e.score), "reason": e.reason,
-                "signals": {k: float(v) for k, v in e.signals.items()}}
+                "estimate_s": _finite(a.offset_s), "confident": bool(a.confident), "used": bool(self.offset_used),
+                "sigma_s": _finite(a.sigma_s), "reason": a.reason, "method": "rotation_alignment",
+                "residual_deg": _finite(a.residual_deg), "pairs": int(a.n_pairs), "inlier_pairs": int(a.n_inlier_pairs),
+                "contrast": _finite(a.contrast)}
+            if e is not None:
+                d["camera_time_offset"]["correlation"] = {
+                    "estimate_s": _finite(e.offset_s), "confident": bool(e.confident), "sharpness": _finite(e.sharpness),
+                    "score": _finite(e.score), "reason": e.reason, "signals": {k: float(v) for k, v in e.signals.items()}}
         if self.hand_eye is not None:
             x = self.hand_eye.excitation
             d["T_head_camera"] = {
@@ -103,26 +116,32 @@ def _usable(T_wc: np.ndarray, gated: np.ndarray) -> np.ndarray:
 
 
 def motion_time_offset(t_body: np.ndarray, T_imu_head: np.ndarray, t_cam: np.ndarray, T_wc: np.ndarray,
-                       gated: np.ndarray, cfg: RegistrationConfig) -> OffsetEstimate:
-    """The offset ``t_body - t_camera`` (s) from the head's angular speed and vertical velocity.
+                       gated: np.ndarray, cfg: RegistrationConfig) -> tuple[RotationAlignment, OffsetEstimate]:
+    """The offset ``t_body - t_camera`` (s) from the motion: the rotation alignment that decides
+    (confident when its sigma is at most ``cfg.motion_offset_max_sigma_frames`` camera frames)
+    and the angular-speed / vertical-velocity correlation recorded beside it (its confidence at
+    ``cfg.motion_offset_min_sharpness``).
 
     ``T_imu_head`` (N,4,4) the IMU head in Z at ``t_body`` (N,) s; ``T_wc`` (M,4,4) the camera's
-    localizations at ``t_cam`` (M,) s; ``gated`` (M,) the frames that passed the gate. Searched
-    over ``cfg.offset_range_s``; confident when the peak's sharpness reaches
-    ``cfg.motion_offset_min_sharpness``.
+    localizations at ``t_cam`` (M,) s; ``gated`` (M,) the frames that passed the gate. Both search
+    ``cfg.offset_range_s``.
     """
     usable = _usable(T_wc, gated)
     T = np.where(usable[:, None, None], T_wc, np.eye(4))
-    search = OffsetSearchConfig(range_s=tuple(cfg.offset_range_s), min_sharpness=cfg.motion_offset_min_sharpness)
-    est = estimate_time_offset(t_body, T_imu_head[:, :3, :3], T_imu_head[:, 2, 3], t_cam, T[:, :3, :3], T[:, 2, 3],
-                               usable, search)
-    if est.confident:
-        log.info("motion registration: time offset %.4f s from the motion (sharpness %.2f)", est.offset_s,
-                 est.sharpness)
+    rng = tuple(cfg.offset_range_s)
+    align = align_rotations(t_body, T_imu_head[:, :3, :3], t_cam, T[:, :3, :3], usable,
+                            RotationAlignmentConfig(range_s=rng, max_sigma_frames=cfg.motion_offset_max_sigma_frames))
+    search = OffsetSearchConfig(range_s=rng, min_sharpness=cfg.motion_offset_min_sharpness)
+    corr = estimate_time_offset(t_body, T_imu_head[:, :3, :3], T_imu_head[:, 2, 3], t_cam, T[:, :3, :3], T[:, 2, 3],
+                                usable, search)
+    if align.confident:
+        log.info("motion registration: time offset %.4f s from the rotation alignment (sigma %.1f ms; the "
+                 "correlation says %s)", align.offset_s, 1e3 * align.sigma_s,
+                 f"{corr.offset_s:+.4f} s" if corr.offset_s is not None else "nothing")
     else:
-        log.info("motion registration: time offset not confident (%s); the paper's grid search decides",
-                 est.reason)
-    return est
+        log.info("motion registration: time offset not pinned by the motion (%s); the paper's grid search decides",
+                 align.reason)
+    return align, corr
 
 
 def head_at(t_body: np.ndarray, T_imu_head: np.ndarray, t: np.ndarray) -> np.ndarray:

@@ -289,18 +289,18 @@ def _motion_offset_stage(inp: _Inputs) -> tuple[_Inputs, MotionCalibration]:
     collapses to it (as when ``calib.json`` gives it, but it stays estimated)."""
     if inp.given["camera_time_offset"] is not None:
         return inp, MotionCalibration(None, False)
-    est = motion_time_offset(inp.t_body, inp.T_imu_head, inp.t_cam, inp.T_wc, inp.gated, inp.cfg)
-    if not est.confident:
-        return inp, MotionCalibration(est, False)
+    align, corr = motion_time_offset(inp.t_body, inp.T_imu_head, inp.t_cam, inp.T_wc, inp.gated, inp.cfg)
+    if not align.confident:
+        return inp, MotionCalibration(corr, False, align)
     grid = _xy_stage(inp, inp.T_wc[:, :3, 3], inp.offsets, False)   # the paper's step A, as a check
-    k = int(np.argmin(np.abs(grid.offsets_s - est.offset_s)))
+    k = int(np.argmin(np.abs(grid.offsets_s - align.offset_s)))
     best = int(grid.offset_inliers.max())
     if grid.offset_inliers[k] < MIN_XY_INLIER_RATIO * best:
-        why = (f"the XY fit at the motion's offset {est.offset_s:+.3f} s keeps {int(grid.offset_inliers[k])} "
+        why = (f"the XY fit at the motion's offset {align.offset_s:+.3f} s keeps {int(grid.offset_inliers[k])} "
                f"inliers against {best} at the paper's best {grid.time_offset_s:+.3f} s")
         log.info("motion registration: offset not used: %s", why)
-        return inp, MotionCalibration(replace(est, reason=why), False)
-    return replace(inp, offsets=np.array([float(est.offset_s)])), MotionCalibration(est, True)
+        return inp, MotionCalibration(corr, False, replace(align, reason=why))
+    return replace(inp, offsets=np.array([float(align.offset_s)])), MotionCalibration(corr, True, align)
 
 
 def _motion_head_camera_stage(inp: _Inputs, reg: Registration, X_prior: np.ndarray, motion: MotionCalibration

@@ -85,8 +85,8 @@ class RegistrationConfig:
 
     ``method``: ``"paper"`` (default, the faithful reference) runs the steps above.
     ``"motion"`` (issue 12, :mod:`~hops_graph.reference.motion_registration`) first estimates the
-    time offset from the angular speed and vertical velocity of camera and head
-    (:mod:`hops_graph.calibration.time_offset`); when its peak is confident the XY registration
+    time offset by aligning the camera's relative rotations with the IMU head's
+    (:mod:`hops_graph.calibration.rotation_offset`); when the motion pins it the XY registration
     runs at that one offset (still reported as estimated), otherwise the paper's grid search runs
     and the reason is logged and recorded. X^IC from steps B-D, averaged over every inlier frame
     whatever ``k`` says (measured on 10 standard captures: where the motion leaves X^IC's
@@ -94,8 +94,10 @@ class RegistrationConfig:
     head ATE 0.085 -> 0.073 m on average, the graph's unchanged), is then the prior of a hand-eye fit
     (:mod:`hops_graph.calibration.hand_eye`) that replaces it only in the directions the motion
     makes observable. Its settings (ignored by ``"paper"``):
-    ``motion_offset_min_sharpness`` the peak-to-second-peak ratio of the offset's correlation
-    below which it is not trusted (default 1.5, the estimator's); ``hand_eye_pair_gap_s`` the time
+    ``motion_offset_max_sigma_frames`` the largest jackknife sigma of the alignment's offset, in
+    camera frames, that is trusted (default 0.5); ``motion_offset_min_sharpness`` the
+    peak-to-second-peak ratio below which the angular-speed correlation recorded beside it
+    (:mod:`hops_graph.calibration.time_offset`) is reported not confident (default 1.5); ``hand_eye_pair_gap_s`` the time
     between the two frames of a hand-eye motion pair, s (default 1 s: long enough to turn, short
     enough for the IMU's drift); ``hand_eye_max_sigma_rotation_deg`` /
     ``hand_eye_max_sigma_translation_m`` the largest predicted sigma of a component of X^IC that
@@ -119,6 +121,7 @@ class RegistrationConfig:
     seed: int = 0
     method: Method = "paper"
     motion_offset_min_sharpness: float = 1.5
+    motion_offset_max_sigma_frames: float = 0.5
     hand_eye_pair_gap_s: float = 1.0
     hand_eye_max_sigma_rotation_deg: float = 1.0
     hand_eye_max_sigma_translation_m: float = 0.02
@@ -154,6 +157,8 @@ class RegistrationConfig:
             bad("refine_span_s", "must be >= 0 s")
         if self.method not in ("paper", "motion"):
             bad("method", "must be 'paper' or 'motion'")
+        if not 0.0 < self.motion_offset_max_sigma_frames <= 10.0:
+            bad("motion_offset_max_sigma_frames", "must be in (0, 10] camera frames")
         if not self.motion_offset_min_sharpness >= 1.0:
             bad("motion_offset_min_sharpness", "must be >= 1 (the peak against the second peak)")
         if not self.hand_eye_pair_gap_s > 0:
