@@ -331,8 +331,9 @@ def prepare(capture: Capture, cfg: GraphConfig, solver: str = "graph") -> tuple[
     return p, times
 
 
-def solve_graph(capture: Capture, cfg: GraphConfig) -> SolveResult:
-    """Build the capture's graph, solve it in batch, report every body frame."""
+def solve_graph(capture: Capture, cfg: GraphConfig, keep: dict | None = None) -> SolveResult:
+    """Build the capture's graph, solve it in batch, report every body frame; ``keep`` (a dict, if
+    given) receives the final ``problem``, ``factors`` and ``values`` (``hops-graph diagnose``)."""
     p, times = prepare(capture, cfg)
     reg = p.reg
     t1 = time.perf_counter()
@@ -385,6 +386,8 @@ def solve_graph(capture: Capture, cfg: GraphConfig) -> SolveResult:
         with solver_stage("graph", "covariance", p):
             out.object_covariance = object_covariances(p, graph, res.values)
         times["covariance"] = time.perf_counter() - t4
+    if keep is not None:
+        keep.update(problem=p, factors=final, values=res.values)
     return out
 
 
