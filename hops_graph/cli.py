@@ -121,6 +121,16 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_diagnose(args: argparse.Namespace) -> int:
+    from .diagnosis.report import summary_text
+    from .diagnosis.run import diagnose_folder
+
+    d, out = diagnose_folder(args.result, args.capture, args.out, force=args.force, plots=not args.no_plots)
+    print(summary_text(d))
+    print(f"wrote {out}")
+    return 0
+
+
 def _parse_opts(items: list[str]) -> dict:
     """``key=value`` strings -> a dict; numbers and true/false are converted."""
     from .errors import ConfigError
@@ -235,7 +245,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 _COMMANDS = {"validate": _cmd_validate, "simulate": _cmd_simulate, "run": _cmd_run, "import": _cmd_import,
-             "export": _cmd_export, "evaluate": _cmd_evaluate, "bench": _cmd_bench, "demo": _cmd_demo}
+             "export": _cmd_export, "evaluate": _cmd_evaluate, "bench": _cmd_bench, "demo": _cmd_demo,
+             "diagnose": _cmd_diagnose}
 
 
 #: Commands whose INFO lines (stages, LM iterations, one line per bench run) are shown by default;

@@ -159,7 +159,24 @@ def _add_demo(sub, func: Handler) -> None:
     s.set_defaults(func=func)
 
 
-_ADDERS = {"validate": _add_validate, "simulate": _add_simulate, "run": _add_run, "import": _add_import, "export": _add_export, "evaluate": _add_evaluate, "bench": _add_bench, "demo": _add_demo}
+def _add_diagnose(sub, func: Handler) -> None:
+    s = sub.add_parser("diagnose", help="judge a graph result's noise models and calibration: numbers, verdicts, plots",
+                       description="hops-graph diagnose RESULT [--capture CAPTURE] [--out DIR]: re-create the graph "
+                                   "solver's final graph of a result folder, and per factor family report the "
+                                   "whitened residuals' chi-square per dof (with and without the robust weights), the "
+                                   "share beyond 3 sigma, the robust weights, a verdict in words; the calibration's "
+                                   "marginal sigmas and observability; with gt/, the NEES of head and object poses. "
+                                   "Writes diagnosis.json, summary.txt and PNGs to DIR (default RESULT/diagnosis).")
+    s.add_argument("result", help="result folder of hops-graph run --solver graph")
+    s.add_argument("--capture", default=None, help="the capture the result was solved on (default: the one it names)")
+    s.add_argument("--out", default=None, help="folder to write (default RESULT/diagnosis)")
+    _add_force(s, "diagnosis")
+    s.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+    s.set_defaults(func=func)
+
+
+_ADDERS = {"validate": _add_validate, "simulate": _add_simulate, "run": _add_run, "import": _add_import, "export": _add_export, "evaluate": _add_evaluate, "bench": _add_bench, "demo": _add_demo,
+           "diagnose": _add_diagnose}
 
 
 def make_parser(handlers: dict[str, Handler], version: str) -> argparse.ArgumentParser:
