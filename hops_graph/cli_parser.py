@@ -160,7 +160,8 @@ def _add_demo(sub, func: Handler) -> None:
 
 
 def _add_diagnose(sub, func: Handler) -> None:
-    s = sub.add_parser("diagnose", help="judge a graph result's noise models and calibration: numbers, verdicts, plots",
+    s = sub.add_parser("diagnose", help="judge a graph result's noise models and calibration (numbers, verdicts, "
+                                        "plots)",
                        description="hops-graph diagnose RESULT [--capture CAPTURE] [--out DIR]: re-create the graph "
                                    "solver's final graph of a result folder, and per factor family report the "
                                    "whitened residuals' chi-square per dof (with and without the robust weights), the "

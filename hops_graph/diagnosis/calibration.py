@@ -80,7 +80,8 @@ def calibration_diagnosis(p, values, marginals, motion_record: dict | None) -> C
 def _calibration_words(d: CalibrationDiagnosis) -> list[str]:
     obs = "observable" if d.time_offset_observable else "NOT observable (its prior holds it)"
     lines = [f"time offset {d.time_offset_s:.4f} s +- {1e3 * d.time_offset_sigma_s:.2g} ms "
-             f"({d.time_offset_sigma_frames:.2g} camera frames; prior {1e3 * d.time_offset_prior_sigma_s:.3g} ms): {obs}"]
+             f"({d.time_offset_sigma_frames:.2g} camera frames; prior {1e3 * d.time_offset_prior_sigma_s:.3g} ms): "
+             f"{obs}"]
     weak = [a for a, o in zip("xyz", d.head_camera_rot_observable) if not o]
     weak += [f"t{a}" for a, o in zip("xyz", d.head_camera_pos_observable) if not o]
     lines.append("X^IC sigmas rot " + "/".join(f"{s:.2g}" for s in d.head_camera_rot_sigma_deg) + " deg, pos "

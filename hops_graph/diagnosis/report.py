@@ -92,14 +92,14 @@ def summary_text(d: Diagnosis) -> str:
     lines = [f"diagnosis of {d.result} (capture {d.capture})"]
     if not d.reproduced:
         lines.append(f"WARNING: the re-solve differs from the saved trajectory by up to {d.reproduction_max_m:.3g} m")
-    lines.append(f"{'family':<22}{'n':>6}{'chi2/dof':>10}{'w.chi2/dof':>11}{'var.f.':>8}{'scale':>7}{'>3s':>7}"
-                 f"{'w.median':>9}")
+    lines.append(f"{'family':<22}{'n':>6} {'chi2/dof':>9} {'w.chi2/dof':>10} {'var.f.':>8} {'scale':>8} "
+                 f"{'>3sig':>6} {'w.median':>8}")
     for f in d.families:
         rows = [(f.family, f.whole)] + [(f"  {g}", f.axes[g]) for g in ("rotation", "translation") if g in f.axes]
         for name, st in rows:
-            lines.append(f"{name:<22}{st.count:>6}{st.chi2_per_dof:>10.3g}{st.weighted_chi2_per_dof:>11.3g}"
-                         f"{st.variance_factor:>8.3g}{st.robust_scale:>7.3g}{100 * st.beyond_3sigma:>6.2g}%"
-                         f"{f.weights['q50']:>9.3g}")
+            lines.append(f"{name:<22}{st.count:>6} {st.chi2_per_dof:>9.3g} {st.weighted_chi2_per_dof:>10.3g} "
+                         f"{st.variance_factor:>8.3g} {st.robust_scale:>8.3g} {100 * st.beyond_3sigma:>5.2g}% "
+                         f"{f.weights['q50']:>8.3g}")
     lines.append("verdicts:")
     notes = [v.text for f in d.families for v in f.verdicts if v.status != "fits"]
     lines += [f"  {t}" for t in notes] or ["  every family fits its configured noise"]
@@ -108,8 +108,8 @@ def summary_text(d: Diagnosis) -> str:
     for n in d.nees:
         way = "too small" if n.covariance_scale > 1 else "too large"
         lines.append(f"NEES {n.what}: mean {n.mean_nees:.3g} (6 if honest: covariances {way} by "
-                     f"x{n.covariance_scale:.3g}), {100 * n.share_in_band:.0f} % of {n.samples} keyframes in the 95 % band "
-                     f"[{n.band[0]:.3g}, {n.band[1]:.3g}]")
+                     f"x{n.covariance_scale:.3g}), {100 * n.share_in_band:.0f} % of {n.samples} keyframes "
+                     f"in the 95 % band [{n.band[0]:.3g}, {n.band[1]:.3g}]")
     lines.append(f"flagged: {', '.join(d.flagged) or 'none'}; noise too small (overconfident): "
                  f"{', '.join(d.too_small) or 'none'}")
     return "\n".join(lines)
