@@ -63,7 +63,9 @@ def test_calibration_is_refined_towards_the_truth(solved):
     gt = cap.gt.calib
     reg_err = abs(cal["camera_time_offset_registration_s"] - gt.camera_time_offset)
     err = abs(cal["camera_time_offset_s"] - gt.camera_time_offset)
-    assert err < 0.02 and err < reg_err
+    # the graph's registration (method="motion") may have it within a fraction of a frame already:
+    # then the graph keeps it there, else it moves it closer
+    assert err < 0.02 and (err < reg_err or err < 0.25 / 30.0), (err, reg_err)
     C = np.array(cal["T_head_camera"])
     assert np.linalg.norm(C[:3, 3] - gt.T_head_camera[:3, 3]) < 0.03
 
