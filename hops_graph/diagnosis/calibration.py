@@ -32,6 +32,8 @@ class CalibrationDiagnosis:
     world_rot_sigma_deg: list[float]
     world_pos_sigma_m: list[float]
     registration_motion: dict | None = None
+    truth_time_offset_error_s: float | None = None
+    truth_head_camera_pos_error_m: float | None = None
     text: list[str] = field(default_factory=list)
 
 
@@ -73,8 +75,21 @@ def calibration_diagnosis(p, values, marginals, motion_record: dict | None) -> C
         head_camera_pos_observable=[bool(s < OBSERVABLE_SHRINK * cc.head_camera_pos_m) for s in hp],
         world_rot_sigma_deg=wr, world_pos_sigma_m=wp,
         registration_motion=motion_record if isinstance(motion_record, dict) else None)
+    _truth(d, p, values)
     d.text = _calibration_words(d)
     return d
+
+
+def _truth(d: CalibrationDiagnosis, p, values) -> None:
+    """The errors against ``gt/calib.json`` where the capture has it (estimate - truth)."""
+    gt = p.capture.gt
+    if gt is None or gt.calib is None:
+        return
+    if gt.calib.camera_time_offset is not None:
+        d.truth_time_offset_error_s = d.time_offset_s - float(gt.calib.camera_time_offset)
+    if gt.calib.T_head_camera is not None:
+        C = values.atPose3(p.key_head_camera).matrix()
+        d.truth_head_camera_pos_error_m = float(np.linalg.norm(C[:3, 3] - np.asarray(gt.calib.T_head_camera)[:3, 3]))
 
 
 def _calibration_words(d: CalibrationDiagnosis) -> list[str]:
@@ -89,4 +104,8 @@ def _calibration_words(d: CalibrationDiagnosis) -> list[str]:
                  + ("observable on every axis" if not weak else f"held by its prior on {', '.join(weak)}"))
     lines.append("X^WZ sigmas rot " + "/".join(f"{s:.2g}" for s in d.world_rot_sigma_deg) + " deg, pos "
                  + "/".join(f"{100 * s:.2g}" for s in d.world_pos_sigma_m) + " cm")
+    if d.truth_time_offset_error_s is not None:
+        e = d.truth_time_offset_error_s
+        k = abs(e) / max(d.time_offset_sigma_s, 1e-12)
+        lines.append(f"against gt/: time offset off by {1e3 * e:.3g} ms ({k:.2g} sigma), X^IC position off by {100 * (d.truth_head_camera_pos_error_m or float('nan')):.3g} cm")
     return lines + _motion_words(d.registration_motion)

@@ -83,7 +83,10 @@ def qq(groups, path: Path) -> None:
 
 def time_series(groups, contacts, path: Path) -> None:
     plt, fig, axs = _grid(len(groups))
+    times = np.concatenate([fr.times for _, fr, _ in groups]) if groups else np.zeros(1)
+    lo, hi = float(times.min()), float(max(times.max(), times.min() + 1e-3))
     for ax, (name, fr, axes) in zip(axs, groups):
+        ax.set_xlim(lo, hi)
         W = fr.w if axes is None else fr.w[:, axes]
         norm_i = np.sqrt(np.nansum(W ** 2, axis=1) / np.maximum(np.isfinite(W).sum(axis=1), 1))
         for c in contacts:
