@@ -107,5 +107,7 @@ def _calibration_words(d: CalibrationDiagnosis) -> list[str]:
     if d.truth_time_offset_error_s is not None:
         e = d.truth_time_offset_error_s
         k = abs(e) / max(d.time_offset_sigma_s, 1e-12)
-        lines.append(f"against gt/: time offset off by {1e3 * e:.3g} ms ({k:.2g} sigma), X^IC position off by {100 * (d.truth_head_camera_pos_error_m or float('nan')):.3g} cm")
+        pos = 100 * (d.truth_head_camera_pos_error_m if d.truth_head_camera_pos_error_m is not None else np.nan)
+        lines.append(f"against gt/: time offset off by {1e3 * e:.3g} ms ({k:.2g} sigma), X^IC position off by "
+                     f"{pos:.3g} cm")
     return lines + _motion_words(d.registration_motion)
