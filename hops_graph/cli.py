@@ -131,6 +131,24 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from .errors import ConfigError
+    from .tuning import TuneConfig, run_tune
+
+    if not 1 <= args.holdout_every <= 1000:
+        raise ConfigError(f"--holdout-every must be 1 to 1000, got {args.holdout_every}")
+    res = run_tune(TuneConfig(tuple(args.captures), args.solver, args.space, args.objective, args.trials, args.out,
+                              args.storage, args.study_name, args.seed, args.holdout_every, args.config,
+                              tuple(args.set), args.resume))
+    if res.best_value is None:
+        print(f"no trial completed ({res.n_failed} failed; see {res.out}/trials.csv)", file=sys.stderr)
+        return 1
+    print(f"best objective {res.best_value:.6g} with {res.best_params} ({res.n_complete} complete, {res.n_failed} "
+          f"failed trials)")
+    print(f"wrote {res.out}")
+    return 0
+
+
 def _parse_opts(items: list[str]) -> dict:
     """``key=value`` strings -> a dict; numbers and true/false are converted."""
     from .errors import ConfigError
@@ -246,12 +264,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 _COMMANDS = {"validate": _cmd_validate, "simulate": _cmd_simulate, "run": _cmd_run, "import": _cmd_import,
              "export": _cmd_export, "evaluate": _cmd_evaluate, "bench": _cmd_bench, "demo": _cmd_demo,
-             "diagnose": _cmd_diagnose}
+             "diagnose": _cmd_diagnose, "tune": _cmd_tune}
 
 
 #: Commands whose INFO lines (stages, LM iterations, one line per bench run) are shown by default;
 #: the others show warnings only unless ``-v``.
-_PROGRESS_COMMANDS = frozenset({"run", "bench", "simulate", "import"})
+_PROGRESS_COMMANDS = frozenset({"run", "bench", "simulate", "import", "tune"})
 
 
 def _setup_logging(command: str | None, verbose: int, quiet: bool) -> None:

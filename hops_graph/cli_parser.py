@@ -176,8 +176,33 @@ def _add_diagnose(sub, func: Handler) -> None:
     s.set_defaults(func=func)
 
 
+def _add_tune(sub, func: Handler) -> None:
+    s = sub.add_parser("tune", help="tune any config keys of a solver with Optuna (on the truth or truth-free)",
+                       description="hops-graph tune CAPTURES... --space SPACE.toml --objective EXPR --trials N --out DIR: "
+                                   "an Optuna study (TPE, seeded, in SQLite so that it resumes and optuna-dashboard "
+                                   "opens it) over the config keys of SPACE.toml; each trial solves every capture and "
+                                   "scores EXPR (measures such as head_ate_m, e_obj_cm, contact_gap_cm, or the "
+                                   "truth-free holdout_camera_m), the mean over the captures. Writes trials.csv, "
+                                   "best.toml (loadable by --config), summary.md and plots.")
+    s.add_argument("captures", nargs="+", help="capture folders")
+    s.add_argument("--solver", default="graph", help="the solver to tune (default graph)")
+    s.add_argument("--space", required=True, help="search space TOML: one table per config key (low/high/log or choices)")
+    s.add_argument("--objective", required=True, help="expression to minimize, e.g. 'head_ate_m + 0.01*contact_gap_cm'")
+    s.add_argument("--trials", type=int, required=True, help="trials in the study (a resumed study counts its own)")
+    s.add_argument("--out", required=True, help="tune folder to write (new or empty; --resume to continue one)")
+    s.add_argument("--storage", default=None, help="Optuna storage URL (default sqlite:///OUT/study.db)")
+    s.add_argument("--study-name", default="hops-graph-tune", help="study name in the storage")
+    s.add_argument("--resume", action="store_true", help="continue the study of an existing tune folder")
+    s.add_argument("--seed", type=int, default=0, help="sampler and hold-out seed (default 0)")
+    s.add_argument("--holdout-every", type=int, default=10,
+                   help="holdout_camera_m hides one gated localization in this many (default 10)")
+    s.add_argument("--config", default=None, help="base config file of the solver (TOML)")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="base config override (repeatable)")
+    s.set_defaults(func=func)
+
+
 _ADDERS = {"validate": _add_validate, "simulate": _add_simulate, "run": _add_run, "import": _add_import, "export": _add_export, "evaluate": _add_evaluate, "bench": _add_bench, "demo": _add_demo,
-           "diagnose": _add_diagnose}
+           "diagnose": _add_diagnose, "tune": _add_tune}
 
 
 def make_parser(handlers: dict[str, Handler], version: str) -> argparse.ArgumentParser:

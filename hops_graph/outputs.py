@@ -87,6 +87,10 @@ CAPTURE_ENTRIES = ("meta.json", "body.npz", "camera.npz", "contacts.json", "obje
 EXPORT_MARKER = "export.json"
 DEMO_MARKER = "hops-demo.json"
 BENCH_MARKER = "manifest.json"
+#: A diagnosis folder (``hops-graph diagnose``): its marker (with this ``format``) and its files.
+DIAGNOSIS_MARKER = "diagnosis.json"
+DIAGNOSIS_FORMAT = "hops-graph-diagnosis"
+DIAGNOSIS_ENTRIES = (DIAGNOSIS_MARKER, "summary.txt", "*.png")
 
 
 def foreign_entry(path: str | Path, kind: str) -> str | None:
@@ -98,7 +102,8 @@ def foreign_entry(path: str | Path, kind: str) -> str | None:
         st = _json_file(p / "stats.json")
         if not st or st.get("format") != RESULT_FORMAT:
             return "it has no hops-graph stats.json"
-        bad = _entries_match(p, RESULT_ENTRIES, lambda d: foreign_entry(d, "export") is None)
+        bad = _entries_match(p, RESULT_ENTRIES, lambda d: (foreign_entry(d, "export") is None
+                                                          or foreign_entry(d, "diagnosis") is None))
     elif kind == "capture":
         from . import FORMAT_NAME
 
@@ -112,6 +117,13 @@ def foreign_entry(path: str | Path, kind: str) -> str | None:
             return f"it has no hops-graph {EXPORT_MARKER}"
         files = [str(f) for f in man.get("files", []) if isinstance(f, str)]
         bad = _entries_match(p, [EXPORT_MARKER, *files])
+    elif kind == "diagnosis":
+        man = _json_file(p / DIAGNOSIS_MARKER)
+        if not man or man.get("format") != DIAGNOSIS_FORMAT:
+            return f"it has no hops-graph {DIAGNOSIS_MARKER}"
+        bad = _entries_match(p, DIAGNOSIS_ENTRIES)
+        if bad is None and any(e.is_dir() for e in p.iterdir() if not _SIBLING.match(e.name)):
+            bad = next(e.name for e in p.iterdir() if e.is_dir() and not _SIBLING.match(e.name))
     elif kind == "demo":
         man = _json_file(p / DEMO_MARKER)
         if not man or man.get("format") != "hops-graph-demo":

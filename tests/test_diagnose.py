@@ -121,3 +121,22 @@ def test_refuses_foreign_and_existing_folders(diagnosed, tmp_path, capsys):
     before = (out / "diagnosis.json").read_bytes()
     assert (out / "diagnosis.json").read_bytes() == before
     assert not [p for p in out.parent.iterdir() if ".writing-" in p.name]
+
+
+def test_a_result_holding_its_diagnosis_is_still_ours(tmp_path):
+    """``run --force`` may replace a result folder that ``diagnose`` wrote into (RESULT/diagnosis),
+    and still refuses one whose diagnosis folder holds a foreign file."""
+    import json
+
+    from hops_graph import RESULT_FORMAT
+    from hops_graph.outputs import foreign_entry
+
+    res = tmp_path / "res"
+    (res / "diagnosis").mkdir(parents=True)
+    (res / "stats.json").write_text(json.dumps({"format": RESULT_FORMAT}))
+    (res / "trajectory.npz").write_bytes(b"")
+    (res / "diagnosis" / "diagnosis.json").write_text(json.dumps({"format": "hops-graph-diagnosis"}))
+    (res / "diagnosis" / "residuals_hist.png").write_bytes(b"")
+    assert foreign_entry(res, "result") is None
+    (res / "diagnosis" / "notes.txt").write_text("mine")
+    assert "diagnosis" in foreign_entry(res, "result")

@@ -21,7 +21,7 @@ PY=${PYTHON:-python3}
 extra=""
 if [ "${1:-}" = "--test" ]; then extra="[test]"; fi
 say "installing hops-graph${extra} and its Python dependencies with pip (gtsam, numpy, scipy, opencv, pycolmap,"
-say "  trimesh, scikit-learn, open3d, matplotlib${extra:+; pytest, hypothesis, evo, nbclient}); a first install takes a few minutes"
+say "  trimesh, scikit-learn, open3d, matplotlib, optuna${extra:+; pytest, hypothesis, evo, nbclient}); a first install takes a few minutes"
 start=$(date +%s)
 set +e
 "$PY" -m pip install -q --disable-pip-version-check -e ".${extra}" 2>&1 \

@@ -7,7 +7,6 @@ the re-solved head trajectory is compared with the saved one and a difference is
 """
 from __future__ import annotations
 
-import fnmatch
 import json
 import logging
 from pathlib import Path
@@ -17,12 +16,11 @@ import numpy as np
 from ..errors import CaptureError
 from .calibration import calibration_diagnosis
 from .nees import head_and_object_nees
-from .report import SCHEMA, Diagnosis, families_diagnosis, summary_text
+from .report import Diagnosis, families_diagnosis, summary_text
 from .residuals import family_residuals
 
 log = logging.getLogger(__name__)
 
-OWN_FILES = ("diagnosis.json", "summary.txt", "*.png")
 REPRODUCED_M = 1e-6  # the re-solve reproduces the result when heads agree within this, m
 
 
@@ -102,15 +100,12 @@ def analyse(keep: dict, saved, stats: dict, result: str, capture: str):
 
 
 def owns(folder: Path) -> bool:
-    """A diagnosis folder of ours: our ``diagnosis.json`` and nothing but our files."""
-    try:
-        d = json.loads((folder / "diagnosis.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError, UnicodeDecodeError):
-        return False
-    if not isinstance(d, dict) or d.get("format") != SCHEMA:
-        return False
-    return all(any(fnmatch.fnmatchcase(e.name, p) for p in OWN_FILES) and e.is_file() and not e.is_symlink()
-               for e in folder.iterdir() if not e.name.startswith("."))
+    """A diagnosis folder of ours: our ``diagnosis.json`` and nothing but our files (the rule
+    lives in :func:`hops_graph.outputs.foreign_entry`, which also lets ``run --force`` replace a
+    result folder holding one)."""
+    from ..outputs import foreign_entry
+
+    return foreign_entry(folder, "diagnosis") is None
 
 
 def write_diagnosis(d: Diagnosis, fams, contacts, dest: Path, plots: bool = True) -> Path:

@@ -120,6 +120,10 @@ class CameraConfig:
     def __post_init__(self):
         from ..errors import ConfigError
 
+        for name in ("pos_m", "rot_deg", "kernel_width"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and 0 < v < float("inf")):
+                raise ConfigError(f"camera config '{name}' = {v!r}: must be a finite number > 0")
         if not self.offset_reattach_frames > 0:
             raise ConfigError(f"camera config 'offset_reattach_frames' = {self.offset_reattach_frames!r}: "
                               "must be > 0 camera frames")
