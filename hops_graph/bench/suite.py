@@ -49,7 +49,14 @@ STANDARD_BVH: tuple[tuple[str, int], ...] = (("81_07.bvh", 0), ("35_01.bvh", 0))
 #: Scenario named for a BVH-driven capture (it only names the capture: the body is the clip's).
 BVH_SCENARIO = "drag-chair"
 
-SUITES: tuple[str, ...] = ("tiny", "quick", "standard")
+SUITES: tuple[str, ...] = ("tiny", "quick", "standard", "robustness")
+
+#: Simulated captures of the ``robustness`` suite (the BVH and real-motion ones come on top).
+ROBUSTNESS_SIMULATED = 26
+#: Camera rate range of the ``robustness`` suite, Hz.
+ROBUSTNESS_RATE_HZ = (10.0, 30.0)
+#: Length of its long walks, s (the scenario's default is 600 s).
+ROBUSTNESS_LONG_WALK_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -146,7 +153,34 @@ def suite_with_skips(name: str, bvh_dir: str | Path | None = None) -> tuple[list
                 log.warning("suite standard: %s", reason)
                 skipped.append(reason)
         return specs, skipped
+    if name == "robustness":
+        return robustness_with_skips(bvh_dir)
     raise ConfigError(f"unknown benchmark suite '{name}' (known: {', '.join(SUITES)})")
+
+
+def robustness_with_skips(bvh_dir: str | Path | None = None, seed: int = 0) -> tuple[list[CaptureSpec], list[str]]:
+    """The ``robustness`` suite (module docstring): the standard suite's recorded-motion captures
+    and :data:`ROBUSTNESS_SIMULATED` simulated ones, every one with its own drawn sensors."""
+    import numpy as np
+
+    from ..sim import SCENARIOS
+    from .sensor_draw import draw_planted, planted_overrides
+
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 13]))
+    base = [CaptureSpec(f"{SCENARIOS[i % len(SCENARIOS)]}-s{100 + i}", SCENARIOS[i % len(SCENARIOS)], 100 + i)
+            for i in range(ROBUSTNESS_SIMULATED)]
+    std, skipped = suite_with_skips("standard", bvh_dir)
+    base += [s for s in std if s.motion_bvh is not None or s.head_truth is not None]
+    specs = []
+    for spec in base:
+        p = draw_planted(rng)
+        rate = float(rng.uniform(*ROBUSTNESS_RATE_HZ))
+        extra = (f"sensors.camera.rate_hz={rate:.3f}",)
+        if spec.scenario == "long-walk" and spec.motion_bvh is None and spec.head_truth is None:
+            extra += (f"scenario.long_walk_duration_s={ROBUSTNESS_LONG_WALK_S:g}",)
+        specs.append(CaptureSpec(f"rb-{spec.name}", spec.scenario, spec.seed, spec.motion_bvh,
+                                 spec.sim_overrides + planted_overrides(p) + extra, spec.head_truth))
+    return specs, skipped
 
 
 def suite(name: str, bvh_dir: str | Path | None = None) -> list[CaptureSpec]:
