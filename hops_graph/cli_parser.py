@@ -120,14 +120,14 @@ def _add_evaluate(sub, func: Handler) -> None:
 
 def _add_bench(sub, func: Handler) -> None:
     s = sub.add_parser("bench", help="every solver on a suite of captures: tables, plots, drift cases; or scaling",
-                       description="hops-graph bench [--suite quick|standard|tiny] --out DIR: every solver on "
+                       description="hops-graph bench [--suite quick|standard|tiny|robustness] --out DIR: every solver on "
                                    "every capture of the suite (simulated once into a cache), results.csv/json, "
                                    "summary.md, per-capture plots and the drift-correction cases. "
                                    "hops-graph bench scaling --out DIR: run time and peak memory against "
                                    "capture length.")
     s.add_argument("what", nargs="?", default="suite", choices=("suite", "scaling"),
                    help="suite (default) or scaling")
-    s.add_argument("--suite", default="quick", help="tiny, quick (default) or standard")
+    s.add_argument("--suite", default="quick", help="tiny, quick (default), standard or robustness")
     s.add_argument("--out", required=True, help="output folder (a new or empty folder)")
     s.add_argument("--force", action="store_true",
                    help="replace --out if it is a bench folder written before (its captures/ cache is kept)")

@@ -171,7 +171,7 @@ def test_the_cache_never_replaces_a_foreign_folder(tmp_path):
     (dict(solvers=("hps", "nope")), r"--solvers: unknown solver\(s\) 'nope' \(known: hops, hps"),
     (dict(solvers=()), "--solvers: no solver given"),
     (dict(solvers=("hps", "hps")), "given more than once"),
-    (dict(suite_name="huge"), r"unknown benchmark suite 'huge' \(known: tiny, quick, standard\)"),
+    (dict(suite_name="huge"), r"unknown benchmark suite 'huge' \(known: tiny, quick, standard, robustness\)"),
     (dict(jobs=0), "--jobs must be an integer >= 1"),
     (dict(sets=("camera.kernel=huber",), solvers=("hps", "hops")), "no selected solver"),
     (dict(sets=("graph.camera.nope=1",), solvers=("graph",)), "solver graph has no config key 'camera.nope'"),
