@@ -132,11 +132,8 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from .errors import ConfigError
     from .tuning import TuneConfig, run_tune
 
-    if not 1 <= args.holdout_every <= 1000:
-        raise ConfigError(f"--holdout-every must be 1 to 1000, got {args.holdout_every}")
     res = run_tune(TuneConfig(tuple(args.captures), args.solver, args.space, args.objective, args.trials, args.out,
                               args.storage, args.study_name, args.seed, args.holdout_every, args.config,
                               tuple(args.set), args.resume))

@@ -38,7 +38,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..core.geometry import relative_angle
-from .time_offset import camera_pairs
+from .time_offset import _local_maxima, _main_lobe, _parabola_peak, camera_pairs
 
 log = logging.getLogger(__name__)
 
@@ -170,25 +170,18 @@ class _Pairs:
 
 
 def _parabola_min(x: np.ndarray, y: np.ndarray, k: int) -> float:
+    """Vertex of the parabola through the grid minimum ``k`` of ``y`` and its neighbours
+    (``x[k]`` at the grid's edge): the correlation's peak refinement on ``-y``."""
     if 0 < k < len(x) - 1:
-        y0, y1, y2 = y[k - 1:k + 2]
-        d = y0 - 2.0 * y1 + y2
-        if d > 0:
-            return float(x[k] + 0.5 * (x[k] - x[k - 1]) * (y0 - y2) / d)
+        return _parabola_peak(x[k - 1:k + 2], -y[k - 1:k + 2])
     return float(x[k])
 
 
 def _second_basin(c: np.ndarray, k: int) -> float:
     """The lowest local minimum of the curve ``c`` outside the basin of its minimum ``k`` (the run
     where it rises monotonically from ``k``); ``inf`` when there is none."""
-    a = k
-    while a > 0 and c[a - 1] >= c[a]:
-        a -= 1
-    b = k
-    while b < len(c) - 1 and c[b + 1] >= c[b]:
-        b += 1
-    left, right = np.r_[np.inf, c[:-1]], np.r_[c[1:], np.inf]
-    mins = [i for i in np.flatnonzero((c <= left) & (c < right)) if i < a or i > b]
+    a, b = _main_lobe(-c, k)
+    mins = [i for i in _local_maxima(-c) if i < a or i > b]
     return float(min(c[i] for i in mins)) if mins else float("inf")
 
 

@@ -122,15 +122,14 @@ def _time_offset(result) -> float:
 def holdout_camera_error(result, capture, hidden: np.ndarray) -> float:
     """The median distance (m) between the hidden localizations of ``capture`` (indices
     ``hidden``) and the camera the solution ``result`` predicts at their times."""
-    from ..core.geometry import interpolate_poses
+    from ..core.geometry import interpolate_poses, make_pose
     from ..core.kinematics import body_fk
 
     if result.T_head_camera is None:
         raise ConfigError(f"solver {result.solver} reports no X^IC; {HOLDOUT} needs one")
     x, R = body_fk(result.body)
     h = result.body.joint_index(result.roles["head"])
-    T_head = np.zeros((len(result.body.t), 4, 4))
-    T_head[:, :3, :3], T_head[:, :3, 3], T_head[:, 3, 3] = R[:, h], x[:, h], 1.0
+    T_head = make_pose(R[:, h], x[:, h])
     tb = capture.camera.t[hidden] + _time_offset(result)
     pred = interpolate_poses(result.body.t, T_head, tb) @ result.T_head_camera
     err = np.linalg.norm(pred[:, :3, 3] - capture.camera.T_world_camera[hidden, :3, 3], axis=1)

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError, HopsError
-from .objective import Objective, hide_localizations, holdout_camera_error, parse_objective
+from .objective import HOLDOUT, Objective, hide_localizations, holdout_camera_error, parse_objective
 from .report import TuneResult, write_outputs
 from .space import Param, read_space, to_sets, validate_space
 
@@ -70,7 +70,7 @@ def prepare_out(cfg: TuneConfig) -> Path:
     from ..outputs import OutputError, claim_output, write_file_atomic
 
     out = Path(cfg.out)
-    if cfg.resume and out.is_dir() and _is_tune_folder(out):
+    if cfg.resume and out.is_dir() and not out.is_symlink() and _is_tune_folder(out):
         return out
     if cfg.resume and out.exists():
         raise OutputError(f"--out {out}: --resume needs a tune folder written by hops-graph tune ({MARKER})")
@@ -107,8 +107,6 @@ def _score(cfg: TuneConfig, objective: Objective, loaded, sets: list[str]) -> tu
         res = solve(seen, cfg.solver, solver_cfg, evaluate=full.gt is not None)
         m = dict(res.metrics.overall) if res.metrics is not None else {}
         if hidden is not None:
-            from .objective import HOLDOUT
-
             m[HOLDOUT] = holdout_camera_error(res, full, hidden)
         per[name] = objective.value(m)
     return float(np.mean(list(per.values()))), per
@@ -124,6 +122,8 @@ def run_tune(cfg: TuneConfig) -> TuneResult:
         raise ConfigError(f"--trials must be 1 to 100000, got {cfg.trials}")
     if not cfg.captures:
         raise ConfigError("tune needs at least one capture")
+    if not 1 <= cfg.holdout_every <= 1000:
+        raise ConfigError(f"--holdout-every must be 1 to 1000, got {cfg.holdout_every}")
     objective = parse_objective(cfg.objective)
     params: tuple[Param, ...] = read_space(cfg.space)
     validate_space(params, resolve_solver_config(cfg.solver, cfg.config_file, list(cfg.sets)), cfg.space)
